@@ -1,0 +1,567 @@
+//! The coupled vehicle-bridge system, stepped in time with no iteration.
+//!
+//! Displacements are measured from static equilibrium on flat rigid ground, positive upward.
+//! The bridge and vehicle blocks of the effective stiffness are constant (the vehicle block
+//! includes its tyres on rigid ground) and are factorised once; the wheels on the deck couple
+//! them through a rank-m term (m wheels on the deck). Each step eliminates the vehicle DOFs
+//! (Schur complement on the few axle DOFs) and corrects the bridge solve with the push-through
+//! (Woodbury) identity, so a step costs one dense bridge mat-vec plus O(m) columns.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::beam::ShapeVector;
+use crate::bridge::Bridge;
+use crate::error::{Result, VbiError};
+use crate::integrator::StepCoefficients;
+use crate::motion::{SolverSettings, SpeedProfile};
+use crate::road::RoadProfile;
+use crate::sparse::CsrMatrix;
+use crate::vehicle::VehicleModel;
+
+/// One tyre contact.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wheel {
+    /// Distance behind the front axle.
+    pub offset_m: f64,
+    /// The axle's hop DOF in the vehicle block; `None` for a prescribed moving force.
+    pub axle_dof: Option<usize>,
+    /// Static load carried, N (positive pushing down on the road).
+    pub static_load_n: f64,
+    pub tyre_stiffness_npm: f64,
+    pub tyre_damping_nspm: f64,
+}
+
+/// The vehicle as the solver sees it: its matrices on rigid ground and its wheels.
+#[derive(Debug, Clone)]
+pub struct VehicleBlock {
+    pub mass: DMatrix<f64>,
+    pub damping: DMatrix<f64>,
+    pub stiffness: DMatrix<f64>,
+    pub wheels: Vec<Wheel>,
+}
+
+impl VehicleBlock {
+    /// The block of a vehicle model.
+    pub fn from_model(model: &VehicleModel) -> Result<Self> {
+        let m = model.matrices()?;
+        let wheels = model
+            .axles
+            .iter()
+            .enumerate()
+            .map(|(i, a)| Wheel {
+                offset_m: a.x_m,
+                axle_dof: Some(m.axle_dofs[i]),
+                static_load_n: m.static_loads_n[i],
+                tyre_stiffness_npm: a.tyre_stiffness_npm,
+                tyre_damping_nspm: a.tyre_damping_nspm,
+            })
+            .collect();
+        Ok(Self {
+            mass: m.mass,
+            damping: m.damping,
+            stiffness: m.stiffness,
+            wheels,
+        })
+    }
+
+    /// Constant forces (offset behind the first, magnitude downward) with no vehicle dynamics.
+    pub fn moving_forces(forces: &[(f64, f64)]) -> Self {
+        Self {
+            mass: DMatrix::zeros(0, 0),
+            damping: DMatrix::zeros(0, 0),
+            stiffness: DMatrix::zeros(0, 0),
+            wheels: forces
+                .iter()
+                .map(|&(offset_m, force_n)| Wheel {
+                    offset_m,
+                    axle_dof: None,
+                    static_load_n: force_n,
+                    tyre_stiffness_npm: 0.0,
+                    tyre_damping_nspm: 0.0,
+                })
+                .collect(),
+        }
+    }
+
+    fn dofs(&self) -> usize {
+        self.mass.nrows()
+    }
+}
+
+/// Time histories of one wheel.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AxleTrace {
+    /// Acceleration of the axle's (unsprung) mass: what an accelerometer on the axle reads.
+    pub accel_mps2: Vec<f64>,
+    /// Tyre force pushing the wheel up (static load plus dynamic part), N.
+    pub contact_force_n: Vec<f64>,
+    /// Road height under the wheel.
+    pub road_m: Vec<f64>,
+    /// Bridge deflection under the wheel (zero off the deck).
+    pub bridge_defl_m: Vec<f64>,
+}
+
+/// Everything one run records, sampled every time step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Crossing {
+    pub dt_s: f64,
+    pub span_m: f64,
+    /// Offsets of the wheels behind the front axle, in driving order.
+    pub axle_offsets_m: Vec<f64>,
+    pub t_s: Vec<f64>,
+    /// Front-axle position from the start of the bridge (negative on the approach).
+    pub x_front_m: Vec<f64>,
+    pub speed_mps: Vec<f64>,
+    pub axles: Vec<AxleTrace>,
+    pub midspan_disp_m: Vec<f64>,
+    pub midspan_accel_mps2: Vec<f64>,
+}
+
+impl Crossing {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// Sampling rate, Hz.
+    pub fn fs_hz(&self) -> f64 {
+        1.0 / self.dt_s
+    }
+}
+
+/// Where and how long to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSpan {
+    /// Front-axle position at t = 0, from the start of the bridge.
+    pub x_start_front_m: f64,
+    /// Simulated time.
+    pub duration_s: f64,
+}
+
+/// A wheel on the deck at one instant.
+#[derive(Clone, Copy)]
+struct Contact {
+    wheel: usize,
+    shape: ShapeVector,
+}
+
+/// Loads at one instant: on the vehicle DOFs, and on the bridge as (shape, downward force).
+struct Loads {
+    vehicle: Vec<f64>,
+    bridge: Vec<(ShapeVector, f64)>,
+}
+
+/// Precomputed, constant parts of the stepping problem.
+struct Solver<'a> {
+    bridge: &'a Bridge,
+    vehicle: &'a VehicleBlock,
+    road: &'a RoadProfile,
+    motion: SpeedProfile,
+    x0: f64,
+    coef: StepCoefficients,
+    /// Inverse of the bridge block K + c_m M + c_c C.
+    bridge_inverse: DMatrix<f64>,
+    /// Inverse of the vehicle block (tyres on rigid ground included).
+    vehicle_inverse: DMatrix<f64>,
+    mass_b: CsrMatrix,
+    damping_b: CsrMatrix,
+    /// s_i = k_t + c_c c_t: each wheel's weight in the effective coupling.
+    coupling: Vec<f64>,
+}
+
+impl Solver<'_> {
+    fn x_front(&self, t: f64) -> f64 {
+        self.x0 + self.motion.distance_m(t)
+    }
+
+    fn contacts(&self, t: f64, out: &mut Vec<Contact>) {
+        out.clear();
+        let xf = self.x_front(t);
+        for (i, w) in self.vehicle.wheels.iter().enumerate() {
+            let shape = self.bridge.beam.shape_at(xf - w.offset_m);
+            if !shape.is_zero() {
+                out.push(Contact { wheel: i, shape });
+            }
+        }
+    }
+
+    /// Road and static loads at time t (the bridge part only for wheels on the deck).
+    fn loads(&self, t: f64) -> Loads {
+        let xf = self.x_front(t);
+        let speed = self.motion.speed_at(t);
+        let mut vehicle = vec![0.0; self.vehicle.dofs()];
+        let mut bridge = Vec::new();
+        for w in &self.vehicle.wheels {
+            let x = xf - w.offset_m;
+            let (r, slope) = self.road.height_and_slope(x);
+            let road_force = w.tyre_stiffness_npm * r + w.tyre_damping_nspm * slope * speed;
+            if let Some(d) = w.axle_dof {
+                vehicle[d] += road_force;
+            }
+            let shape = self.bridge.beam.shape_at(x);
+            if !shape.is_zero() {
+                bridge.push((shape, w.static_load_n + road_force));
+            }
+        }
+        Loads { vehicle, bridge }
+    }
+}
+
+/// State of one subsystem.
+struct State {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+}
+
+fn inverse_spd(m: &DMatrix<f64>, what: &str) -> Result<DMatrix<f64>> {
+    if m.nrows() == 0 {
+        return Ok(DMatrix::zeros(0, 0));
+    }
+    m.clone()
+        .cholesky()
+        .map(|c| c.inverse())
+        .ok_or_else(|| VbiError::numerical(what, "effective stiffness is not positive definite"))
+}
+
+/// Runs the coupled system and records every step.
+pub fn run(
+    bridge: &Bridge,
+    vehicle: &VehicleBlock,
+    road: &RoadProfile,
+    motion: SpeedProfile,
+    span: RunSpan,
+    settings: &SolverSettings,
+) -> Result<Crossing> {
+    settings.validate()?;
+    motion.validate()?;
+    let dt = settings.dt_s;
+    let steps = (span.duration_s / dt).round() as usize;
+    if steps == 0 || !span.duration_s.is_finite() {
+        return Err(VbiError::config("solver", "the run must last at least one time step"));
+    }
+    // The time-stepping needs the motion defined over the last step (and Wilson's overshoot).
+    motion.time_to_travel(motion.distance_m(span.duration_s))?;
+    let coef = StepCoefficients::new(settings.scheme, dt);
+    let beam = &bridge.beam;
+    let bridge_block = &beam.stiffness + &beam.mass * coef.c_m + &bridge.damping_matrix * coef.c_c;
+    let vehicle_block =
+        &vehicle.stiffness + &vehicle.mass * coef.c_m + &vehicle.damping * coef.c_c;
+    let solver = Solver {
+        bridge,
+        vehicle,
+        road,
+        motion,
+        x0: span.x_start_front_m,
+        coef,
+        bridge_inverse: inverse_spd(&bridge_block, "bridge block")?,
+        vehicle_inverse: inverse_spd(&vehicle_block, "vehicle block")?,
+        mass_b: CsrMatrix::from_dense(&beam.mass),
+        damping_b: CsrMatrix::from_dense(&bridge.damping_matrix),
+        coupling: vehicle
+            .wheels
+            .iter()
+            .map(|w| w.tyre_stiffness_npm + coef.c_c * w.tyre_damping_nspm)
+            .collect(),
+    };
+    let (mut sb, mut sv) = initial_state(&solver)?;
+    let mut out = Recorder::new(&solver, steps + 1);
+    out.record(&solver, 0.0, &sb, &sv);
+
+    let (nb, nv) = (beam.dofs(), vehicle.dofs());
+    let mut bridge_active = sb.u.iter().any(|&x| x != 0.0);
+    let mut loads_now = solver.loads(0.0);
+    let mut contacts = Vec::new();
+    let (mut wm_b, mut wc_b) = (vec![0.0; nb], vec![0.0; nb]);
+    let (mut wm_v, mut wc_v) = (vec![0.0; nv], vec![0.0; nv]);
+    let mut rhs_b = DVector::zeros(nb);
+    let mut rhs_v = DVector::zeros(nv);
+    let mut z_b = vec![0.0; nb];
+    let mut columns: Vec<DVector<f64>> = Vec::new();
+    let lam = coef.lambda;
+    for n in 0..steps {
+        let t = n as f64 * dt;
+        let loads_next = solver.loads(t + dt);
+        solver.contacts(t + lam * dt, &mut contacts);
+        bridge_active |= !contacts.is_empty() || !loads_next.bridge.is_empty();
+
+        // Vehicle right-hand side.
+        coef.rhs_combinations(&sv.u, &sv.v, &sv.a, &mut wm_v, &mut wc_v);
+        for i in 0..nv {
+            rhs_v[i] = (1.0 - lam) * loads_now.vehicle[i] + lam * loads_next.vehicle[i];
+        }
+        if nv > 0 {
+            rhs_v.gemv(1.0, &vehicle.mass, &DVector::from_column_slice(&wm_v), 1.0);
+            rhs_v.gemv(1.0, &vehicle.damping, &DVector::from_column_slice(&wc_v), 1.0);
+        }
+        if bridge_active {
+            coef.rhs_combinations(&sb.u, &sb.v, &sb.a, &mut wm_b, &mut wc_b);
+            rhs_b.fill(0.0);
+            for (shape, f) in &loads_now.bridge {
+                shape.add_scaled_to(rhs_b.as_mut_slice(), -(1.0 - lam) * f);
+            }
+            for (shape, f) in &loads_next.bridge {
+                shape.add_scaled_to(rhs_b.as_mut_slice(), -lam * f);
+            }
+            solver.mass_b.mul_add(&wm_b, rhs_b.as_mut_slice());
+            solver.damping_b.mul_add(&wc_b, rhs_b.as_mut_slice());
+            // Tyre damping couples the C-weighted state terms across the contact.
+            for c in &contacts {
+                let w = &vehicle.wheels[c.wheel];
+                if w.tyre_damping_nspm != 0.0 {
+                    let rel = c.shape.dot(&wc_b) - w.axle_dof.map_or(0.0, |d| wc_v[d]);
+                    c.shape
+                        .add_scaled_to(rhs_b.as_mut_slice(), w.tyre_damping_nspm * rel);
+                    if let Some(d) = w.axle_dof {
+                        // C_v already holds the tyre's own diagonal term.
+                        rhs_v[d] -= w.tyre_damping_nspm * c.shape.dot(&wc_b);
+                    }
+                }
+            }
+        }
+        let g = if nv > 0 {
+            &solver.vehicle_inverse * &rhs_v
+        } else {
+            DVector::zeros(0)
+        };
+        if bridge_active {
+            solve_bridge(&solver, &contacts, &g, &mut rhs_b, &mut columns, &mut z_b);
+        }
+        // Vehicle: z_v = g + B_v^{-1} E S N z_b.
+        let mut z_v = g;
+        if bridge_active {
+            for c in &contacts {
+                if let Some(d) = vehicle.wheels[c.wheel].axle_dof {
+                    let f = solver.coupling[c.wheel] * c.shape.dot(&z_b);
+                    z_v.axpy(f, &solver.vehicle_inverse.column(d), 1.0);
+                }
+            }
+            coef.update(&mut sb.u, &mut sb.v, &mut sb.a, &z_b);
+        }
+        coef.update(&mut sv.u, &mut sv.v, &mut sv.a, z_v.as_slice());
+        loads_now = loads_next;
+        out.record(&solver, t + dt, &sb, &sv);
+    }
+    Ok(out.finish())
+}
+
+/// Solves the bridge block with the wheels' coupling for the bridge displacement `z_b`.
+///
+/// (A + N^T T N) z = r' with T = S - S Q S, Q = E^T B_v^{-1} E, r' = r + N^T S E^T B_v^{-1} r_v;
+/// push-through: z = y - A^{-1} N^T (I + T W)^{-1} T N y, y = A^{-1} r', W = N A^{-1} N^T.
+fn solve_bridge(
+    s: &Solver,
+    contacts: &[Contact],
+    g: &DVector<f64>,
+    rhs_b: &mut DVector<f64>,
+    columns: &mut Vec<DVector<f64>>,
+    z_b: &mut [f64],
+) {
+    let wheels = &s.vehicle.wheels;
+    for c in contacts {
+        if let Some(d) = wheels[c.wheel].axle_dof {
+            c.shape
+                .add_scaled_to(rhs_b.as_mut_slice(), s.coupling[c.wheel] * g[d]);
+        }
+    }
+    let y = &s.bridge_inverse * &*rhs_b;
+    z_b.copy_from_slice(y.as_slice());
+    let m = contacts.len();
+    if m == 0 {
+        return;
+    }
+    columns.clear();
+    for c in contacts {
+        let mut col = DVector::zeros(y.len());
+        for k in 0..4 {
+            if c.shape.weights[k] != 0.0 {
+                col.axpy(c.shape.weights[k], &s.bridge_inverse.column(c.shape.dofs[k]), 1.0);
+            }
+        }
+        columns.push(col);
+    }
+    let mut t = DMatrix::zeros(m, m);
+    for (i, ci) in contacts.iter().enumerate() {
+        let si = s.coupling[ci.wheel];
+        t[(i, i)] = si;
+        for (j, cj) in contacts.iter().enumerate() {
+            if let (Some(di), Some(dj)) = (wheels[ci.wheel].axle_dof, wheels[cj.wheel].axle_dof) {
+                t[(i, j)] -= si * s.vehicle_inverse[(di, dj)] * s.coupling[cj.wheel];
+            }
+        }
+    }
+    let mut w = DMatrix::zeros(m, m);
+    let mut ny = DVector::zeros(m);
+    for (i, ci) in contacts.iter().enumerate() {
+        ny[i] = ci.shape.dot(y.as_slice());
+        for (j, col) in columns.iter().enumerate() {
+            w[(i, j)] = ci.shape.dot(col.as_slice());
+        }
+    }
+    let lhs = DMatrix::identity(m, m) + &t * w;
+    let rhs = &t * ny;
+    // I + T W is well conditioned for physical tyre stiffnesses; fall back to no correction
+    // only if it is exactly singular, which cannot happen for positive-definite blocks.
+    if let Some(corr) = lhs.lu().solve(&rhs) {
+        for (j, col) in columns.iter().enumerate() {
+            for (zi, ci) in z_b.iter_mut().zip(col.iter()) {
+                *zi -= corr[j] * ci;
+            }
+        }
+    }
+}
+
+/// Quasi-static start: the coupled static solution under the loads at t = 0, the velocity
+/// that follows the road slope, and the acceleration that satisfies the equations of motion.
+fn initial_state(s: &Solver) -> Result<(State, State)> {
+    let (nb, nv) = (s.bridge.beam.dofs(), s.vehicle.dofs());
+    let n = nb + nv;
+    let mut k = DMatrix::zeros(n, n);
+    let mut c = DMatrix::zeros(n, n);
+    let mut m = DMatrix::zeros(n, n);
+    k.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.beam.stiffness);
+    c.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.damping_matrix);
+    m.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.beam.mass);
+    k.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.stiffness);
+    c.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.damping);
+    m.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.mass);
+    let mut contacts = Vec::new();
+    s.contacts(0.0, &mut contacts);
+    for ct in &contacts {
+        let w = &s.vehicle.wheels[ct.wheel];
+        for (mat, coef) in [(&mut k, w.tyre_stiffness_npm), (&mut c, w.tyre_damping_nspm)] {
+            couple(mat, &ct.shape, w.axle_dof.map(|d| nb + d), coef);
+        }
+    }
+    let loads = s.loads(0.0);
+    let speed = s.motion.speed_at(0.0);
+    let xf = s.x_front(0.0);
+    let mut r = DVector::zeros(n);
+    let mut r_dot = DVector::zeros(n);
+    for (i, f) in loads.vehicle.iter().enumerate() {
+        r[nb + i] = *f;
+    }
+    for (shape, f) in &loads.bridge {
+        for q in 0..4 {
+            r[shape.dofs[q]] -= shape.weights[q] * f;
+        }
+    }
+    for w in &s.vehicle.wheels {
+        let x = xf - w.offset_m;
+        let (_, slope) = s.road.height_and_slope(x);
+        let rate = w.tyre_stiffness_npm * slope * speed;
+        if let Some(d) = w.axle_dof {
+            r_dot[nb + d] += rate;
+        }
+        let shape = s.bridge.beam.shape_at(x);
+        for q in 0..4 {
+            r_dot[shape.dofs[q]] -= shape.weights[q] * rate;
+        }
+    }
+    let kc = k
+        .clone()
+        .cholesky()
+        .ok_or_else(|| VbiError::numerical("initial state", "stiffness not positive definite"))?;
+    let u = kc.solve(&r);
+    let v = kc.solve(&r_dot);
+    let resid = &r - &c * &v - &k * &u;
+    let a = m
+        .cholesky()
+        .ok_or_else(|| VbiError::numerical("initial state", "mass not positive definite"))?
+        .solve(&resid);
+    let split = |x: &DVector<f64>| (x.as_slice()[..nb].to_vec(), x.as_slice()[nb..].to_vec());
+    let (ub, uv) = split(&u);
+    let (vb, vv) = split(&v);
+    let (ab, av) = split(&a);
+    Ok((
+        State { u: ub, v: vb, a: ab },
+        State { u: uv, v: vv, a: av },
+    ))
+}
+
+/// Adds coef * (N y_b - y_u)^T (N y_b - y_u) to a full coupled matrix.
+fn couple(mat: &mut DMatrix<f64>, shape: &ShapeVector, axle: Option<usize>, coef: f64) {
+    if coef == 0.0 {
+        return;
+    }
+    let mut entries: Vec<(usize, f64)> = (0..4)
+        .filter(|&q| shape.weights[q] != 0.0)
+        .map(|q| (shape.dofs[q], shape.weights[q]))
+        .collect();
+    if let Some(d) = axle {
+        entries.push((d, -1.0));
+    }
+    for &(p, wp) in &entries {
+        for &(q, wq) in &entries {
+            mat[(p, q)] += coef * wp * wq;
+        }
+    }
+}
+
+/// Collects the output channels step by step.
+struct Recorder {
+    out: Crossing,
+    midspan: ShapeVector,
+}
+
+impl Recorder {
+    fn new(s: &Solver, capacity: usize) -> Self {
+        let wheels = &s.vehicle.wheels;
+        let trace = || AxleTrace {
+            accel_mps2: Vec::with_capacity(capacity),
+            contact_force_n: Vec::with_capacity(capacity),
+            road_m: Vec::with_capacity(capacity),
+            bridge_defl_m: Vec::with_capacity(capacity),
+        };
+        Self {
+            out: Crossing {
+                dt_s: s.coef.dt_s,
+                span_m: s.bridge.span_m(),
+                axle_offsets_m: wheels.iter().map(|w| w.offset_m).collect(),
+                t_s: Vec::with_capacity(capacity),
+                x_front_m: Vec::with_capacity(capacity),
+                speed_mps: Vec::with_capacity(capacity),
+                axles: wheels.iter().map(|_| trace()).collect(),
+                midspan_disp_m: Vec::with_capacity(capacity),
+                midspan_accel_mps2: Vec::with_capacity(capacity),
+            },
+            midspan: s.bridge.beam.shape_at(0.5 * s.bridge.span_m()),
+        }
+    }
+
+    fn record(&mut self, s: &Solver, t: f64, sb: &State, sv: &State) {
+        let xf = s.x_front(t);
+        let speed = s.motion.speed_at(t);
+        self.out.t_s.push(t);
+        self.out.x_front_m.push(xf);
+        self.out.speed_mps.push(speed);
+        for (w, trace) in s.vehicle.wheels.iter().zip(self.out.axles.iter_mut()) {
+            let x = xf - w.offset_m;
+            let shape = s.bridge.beam.shape_at(x);
+            let defl = shape.dot(&sb.u);
+            let defl_rate = shape.dot(&sb.v);
+            let (r, slope) = s.road.height_and_slope(x);
+            let (yu, vu, au) = w
+                .axle_dof
+                .map_or((0.0, 0.0, 0.0), |d| (sv.u[d], sv.v[d], sv.a[d]));
+            let force = w.static_load_n
+                + w.tyre_stiffness_npm * (defl + r - yu)
+                + w.tyre_damping_nspm * (defl_rate + slope * speed - vu);
+            trace.accel_mps2.push(au);
+            trace.contact_force_n.push(force);
+            trace.road_m.push(r);
+            trace.bridge_defl_m.push(defl);
+        }
+        self.out.midspan_disp_m.push(self.midspan.dot(&sb.u));
+        self.out.midspan_accel_mps2.push(self.midspan.dot(&sb.a));
+    }
+
+    fn finish(self) -> Crossing {
+        self.out
+    }
+}
