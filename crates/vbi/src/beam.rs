@@ -60,7 +60,10 @@ impl BeamProperties {
         if constrained < 2 {
             return Err(VbiError::config(
                 "bridge.supports",
-                format!("{:?} leaves the beam free to move as a rigid body", self.supports),
+                format!(
+                    "{:?} leaves the beam free to move as a rigid body",
+                    self.supports
+                ),
             ));
         }
         Ok(())
@@ -218,10 +221,10 @@ impl Beam {
         let xi = ((x_m - e as f64 * l) / l).clamp(0.0, 1.0);
         let n = hermite(xi, l);
         let mut out = ShapeVector::ZERO;
-        for k in 0..4 {
+        for (k, nk) in n.iter().enumerate() {
             if let Some(r) = self.dof_map[2 * e + k] {
                 out.dofs[k] = r;
-                out.weights[k] = n[k];
+                out.weights[k] = *nk;
             }
         }
         out
@@ -311,7 +314,10 @@ mod tests {
         ];
         for i in 0..2 {
             for j in 0..4 {
-                assert!((k[i][j] - expected[i][j]).abs() < 1e-9 * c.abs(), "k[{i}][{j}]");
+                assert!(
+                    (k[i][j] - expected[i][j]).abs() < 1e-9 * c.abs(),
+                    "k[{i}][{j}]"
+                );
             }
         }
     }
@@ -337,9 +343,15 @@ mod tests {
         assert!(beam.shape_at(-0.1).is_zero());
         assert!(beam.shape_at(15.1).is_zero());
         let s = beam.shape_at(0.0);
-        assert!(s.weights.iter().all(|w| w.abs() < 1e-15), "support node carries no deflection");
+        assert!(
+            s.weights.iter().all(|w| w.abs() < 1e-15),
+            "support node carries no deflection"
+        );
         let h = hermite(0.3, 2.0);
-        assert!((h[0] + h[2] - 1.0).abs() < 1e-15, "partition of unity for translation");
+        assert!(
+            (h[0] + h[2] - 1.0).abs() < 1e-15,
+            "partition of unity for translation"
+        );
     }
 
     #[test]

@@ -148,7 +148,10 @@ impl Bridge {
         let modes = modal_analysis(&beam.stiffness, &beam.mass)?;
         let w = &modes.circular_frequencies_rad_s;
         if w.len() < 2 {
-            return Err(VbiError::config("bridge.elements", "need at least two modes"));
+            return Err(VbiError::config(
+                "bridge.elements",
+                "need at least two modes",
+            ));
         }
         let damping_matrix = config
             .damping

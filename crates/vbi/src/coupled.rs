@@ -230,6 +230,10 @@ fn inverse_spd(m: &DMatrix<f64>, what: &str) -> Result<DMatrix<f64>> {
 }
 
 /// Runs the coupled system and records every step.
+///
+/// Unless `settings.settle_s` is 0, the vehicle first drives alone over the road before the
+/// start (at the starting speed, with a coarser step) until its own transients have died out,
+/// so the recorded run starts in dynamic steady state rather than in a quasi-static guess.
 pub fn run(
     bridge: &Bridge,
     vehicle: &VehicleBlock,
@@ -243,111 +247,215 @@ pub fn run(
     let dt = settings.dt_s;
     let steps = (span.duration_s / dt).round() as usize;
     if steps == 0 || !span.duration_s.is_finite() {
-        return Err(VbiError::config("solver", "the run must last at least one time step"));
+        return Err(VbiError::config(
+            "solver",
+            "the run must last at least one time step",
+        ));
     }
     // The time-stepping needs the motion defined over the last step (and Wilson's overshoot).
     motion.time_to_travel(motion.distance_m(span.duration_s))?;
-    let coef = StepCoefficients::new(settings.scheme, dt);
-    let beam = &bridge.beam;
-    let bridge_block = &beam.stiffness + &beam.mass * coef.c_m + &bridge.damping_matrix * coef.c_c;
-    let vehicle_block =
-        &vehicle.stiffness + &vehicle.mass * coef.c_m + &vehicle.damping * coef.c_c;
-    let solver = Solver {
+    let solver = Solver::new(
         bridge,
         vehicle,
         road,
         motion,
-        x0: span.x_start_front_m,
-        coef,
-        bridge_inverse: inverse_spd(&bridge_block, "bridge block")?,
-        vehicle_inverse: inverse_spd(&vehicle_block, "vehicle block")?,
-        mass_b: CsrMatrix::from_dense(&beam.mass),
-        damping_b: CsrMatrix::from_dense(&bridge.damping_matrix),
-        coupling: vehicle
-            .wheels
-            .iter()
-            .map(|w| w.tyre_stiffness_npm + coef.c_c * w.tyre_damping_nspm)
-            .collect(),
+        span.x_start_front_m,
+        settings.scheme,
+        dt,
+    )?;
+    let settle_s = match settings.settle_s {
+        Some(s) => s,
+        None => auto_settle_s(vehicle)?,
     };
-    let (mut sb, mut sv) = initial_state(&solver)?;
+    // Settling needs the whole vehicle clear of the deck; a start on the deck stays quasi-static.
+    let clear = span.x_start_front_m < -1.0
+        || span.x_start_front_m - vehicle_length(vehicle) > bridge.span_m();
+    let (mut sb, mut sv) =
+        if settle_s > 0.0 && vehicle.dofs() > 0 && clear && span.x_start_front_m < -1.0 {
+            let dt_pre = SETTLE_STEP_S.min(dt.max(SETTLE_STEP_S / 4.0));
+            let pre_steps = (settle_s / dt_pre).ceil() as usize;
+            let v0 = motion.speed_mps;
+            let x_pre = span.x_start_front_m - v0 * dt_pre * pre_steps as f64;
+            let pre = Solver::new(
+                bridge,
+                vehicle,
+                road,
+                SpeedProfile::constant(v0),
+                x_pre,
+                settings.scheme,
+                dt_pre,
+            )?;
+            let (mut sb, mut sv) = initial_state(&pre)?;
+            pre.step_loop(&mut sb, &mut sv, pre_steps, None);
+            (sb, sv)
+        } else {
+            initial_state(&solver)?
+        };
     let mut out = Recorder::new(&solver, steps + 1);
     out.record(&solver, 0.0, &sb, &sv);
+    solver.step_loop(&mut sb, &mut sv, steps, Some(&mut out));
+    Ok(out.finish())
+}
 
-    let (nb, nv) = (beam.dofs(), vehicle.dofs());
-    let mut bridge_active = sb.u.iter().any(|&x| x != 0.0);
-    let mut loads_now = solver.loads(0.0);
-    let mut contacts = Vec::new();
-    let (mut wm_b, mut wc_b) = (vec![0.0; nb], vec![0.0; nb]);
-    let (mut wm_v, mut wc_v) = (vec![0.0; nv], vec![0.0; nv]);
-    let mut rhs_b = DVector::zeros(nb);
-    let mut rhs_v = DVector::zeros(nv);
-    let mut z_b = vec![0.0; nb];
-    let mut columns: Vec<DVector<f64>> = Vec::new();
-    let lam = coef.lambda;
-    for n in 0..steps {
-        let t = n as f64 * dt;
-        let loads_next = solver.loads(t + dt);
-        solver.contacts(t + lam * dt, &mut contacts);
-        bridge_active |= !contacts.is_empty() || !loads_next.bridge.is_empty();
+/// Step of the settling drive: coarse, since only the vehicle's slow modes must come out right.
+const SETTLE_STEP_S: f64 = 4e-3;
 
-        // Vehicle right-hand side.
-        coef.rhs_combinations(&sv.u, &sv.v, &sv.a, &mut wm_v, &mut wc_v);
-        for i in 0..nv {
-            rhs_v[i] = (1.0 - lam) * loads_now.vehicle[i] + lam * loads_next.vehicle[i];
-        }
-        if nv > 0 {
-            rhs_v.gemv(1.0, &vehicle.mass, &DVector::from_column_slice(&wm_v), 1.0);
-            rhs_v.gemv(1.0, &vehicle.damping, &DVector::from_column_slice(&wc_v), 1.0);
-        }
-        if bridge_active {
-            coef.rhs_combinations(&sb.u, &sb.v, &sb.a, &mut wm_b, &mut wc_b);
-            rhs_b.fill(0.0);
-            for (shape, f) in &loads_now.bridge {
-                shape.add_scaled_to(rhs_b.as_mut_slice(), -(1.0 - lam) * f);
+fn vehicle_length(v: &VehicleBlock) -> f64 {
+    v.wheels.iter().map(|w| w.offset_m).fold(0.0, f64::max)
+}
+
+/// Time for the vehicle's slowest-decaying mode to fall to 1e-4 of its amplitude (2 to 60 s).
+///
+/// Modal damping is estimated from the undamped modes (phi^T C phi / 2 per mass-normalised
+/// mode), which is ample for choosing a duration.
+pub fn auto_settle_s(vehicle: &VehicleBlock) -> Result<f64> {
+    if vehicle.dofs() == 0 {
+        return Ok(0.0);
+    }
+    let modes = crate::modal::modal_analysis(&vehicle.stiffness, &vehicle.mass)?;
+    let mut slowest = f64::INFINITY;
+    for r in 0..modes.circular_frequencies_rad_s.len() {
+        let phi = modes.shapes.column(r);
+        let m = (phi.transpose() * &vehicle.mass * phi)[(0, 0)];
+        let c = (phi.transpose() * &vehicle.damping * phi)[(0, 0)];
+        slowest = slowest.min(c / (2.0 * m));
+    }
+    if slowest <= 0.0 {
+        return Ok(60.0);
+    }
+    Ok(((1e4_f64).ln() / slowest).clamp(2.0, 60.0))
+}
+
+impl<'a> Solver<'a> {
+    fn new(
+        bridge: &'a Bridge,
+        vehicle: &'a VehicleBlock,
+        road: &'a RoadProfile,
+        motion: SpeedProfile,
+        x0: f64,
+        scheme: crate::motion::Scheme,
+        dt: f64,
+    ) -> Result<Self> {
+        let coef = StepCoefficients::new(scheme, dt);
+        let beam = &bridge.beam;
+        let bridge_block =
+            &beam.stiffness + &beam.mass * coef.c_m + &bridge.damping_matrix * coef.c_c;
+        let vehicle_block =
+            &vehicle.stiffness + &vehicle.mass * coef.c_m + &vehicle.damping * coef.c_c;
+        Ok(Solver {
+            bridge,
+            vehicle,
+            road,
+            motion,
+            x0,
+            coef,
+            bridge_inverse: inverse_spd(&bridge_block, "bridge block")?,
+            vehicle_inverse: inverse_spd(&vehicle_block, "vehicle block")?,
+            mass_b: CsrMatrix::from_dense(&beam.mass),
+            damping_b: CsrMatrix::from_dense(&bridge.damping_matrix),
+            coupling: vehicle
+                .wheels
+                .iter()
+                .map(|w| w.tyre_stiffness_npm + coef.c_c * w.tyre_damping_nspm)
+                .collect(),
+        })
+    }
+
+    /// Advances both states by `steps`, recording after each step if asked to.
+    fn step_loop(
+        &self,
+        sb: &mut State,
+        sv: &mut State,
+        steps: usize,
+        mut out: Option<&mut Recorder>,
+    ) {
+        let solver = self;
+        let coef = self.coef;
+        let vehicle = self.vehicle;
+        let dt = coef.dt_s;
+        let nb = self.bridge.beam.dofs();
+        let nv = vehicle.dofs();
+        let mut bridge_active = sb.u.iter().any(|&x| x != 0.0);
+        let mut loads_now = solver.loads(0.0);
+        let mut contacts = Vec::new();
+        let (mut wm_b, mut wc_b) = (vec![0.0; nb], vec![0.0; nb]);
+        let (mut wm_v, mut wc_v) = (vec![0.0; nv], vec![0.0; nv]);
+        let mut rhs_b = DVector::zeros(nb);
+        let mut rhs_v = DVector::zeros(nv);
+        let mut z_b = vec![0.0; nb];
+        let mut columns: Vec<DVector<f64>> = Vec::new();
+        let lam = coef.lambda;
+        for n in 0..steps {
+            let t = n as f64 * dt;
+            let loads_next = solver.loads(t + dt);
+            solver.contacts(t + lam * dt, &mut contacts);
+            bridge_active |= !contacts.is_empty() || !loads_next.bridge.is_empty();
+
+            // Vehicle right-hand side.
+            coef.rhs_combinations(&sv.u, &sv.v, &sv.a, &mut wm_v, &mut wc_v);
+            for i in 0..nv {
+                rhs_v[i] = (1.0 - lam) * loads_now.vehicle[i] + lam * loads_next.vehicle[i];
             }
-            for (shape, f) in &loads_next.bridge {
-                shape.add_scaled_to(rhs_b.as_mut_slice(), -lam * f);
+            if nv > 0 {
+                rhs_v.gemv(1.0, &vehicle.mass, &DVector::from_column_slice(&wm_v), 1.0);
+                rhs_v.gemv(
+                    1.0,
+                    &vehicle.damping,
+                    &DVector::from_column_slice(&wc_v),
+                    1.0,
+                );
             }
-            solver.mass_b.mul_add(&wm_b, rhs_b.as_mut_slice());
-            solver.damping_b.mul_add(&wc_b, rhs_b.as_mut_slice());
-            // Tyre damping couples the C-weighted state terms across the contact.
-            for c in &contacts {
-                let w = &vehicle.wheels[c.wheel];
-                if w.tyre_damping_nspm != 0.0 {
-                    let rel = c.shape.dot(&wc_b) - w.axle_dof.map_or(0.0, |d| wc_v[d]);
-                    c.shape
-                        .add_scaled_to(rhs_b.as_mut_slice(), w.tyre_damping_nspm * rel);
-                    if let Some(d) = w.axle_dof {
-                        // C_v already holds the tyre's own diagonal term.
-                        rhs_v[d] -= w.tyre_damping_nspm * c.shape.dot(&wc_b);
+            if bridge_active {
+                coef.rhs_combinations(&sb.u, &sb.v, &sb.a, &mut wm_b, &mut wc_b);
+                rhs_b.fill(0.0);
+                for (shape, f) in &loads_now.bridge {
+                    shape.add_scaled_to(rhs_b.as_mut_slice(), -(1.0 - lam) * f);
+                }
+                for (shape, f) in &loads_next.bridge {
+                    shape.add_scaled_to(rhs_b.as_mut_slice(), -lam * f);
+                }
+                solver.mass_b.mul_add(&wm_b, rhs_b.as_mut_slice());
+                solver.damping_b.mul_add(&wc_b, rhs_b.as_mut_slice());
+                // Tyre damping couples the C-weighted state terms across the contact.
+                for c in &contacts {
+                    let w = &vehicle.wheels[c.wheel];
+                    if w.tyre_damping_nspm != 0.0 {
+                        let rel = c.shape.dot(&wc_b) - w.axle_dof.map_or(0.0, |d| wc_v[d]);
+                        c.shape
+                            .add_scaled_to(rhs_b.as_mut_slice(), w.tyre_damping_nspm * rel);
+                        if let Some(d) = w.axle_dof {
+                            // C_v already holds the tyre's own diagonal term.
+                            rhs_v[d] -= w.tyre_damping_nspm * c.shape.dot(&wc_b);
+                        }
                     }
                 }
             }
-        }
-        let g = if nv > 0 {
-            &solver.vehicle_inverse * &rhs_v
-        } else {
-            DVector::zeros(0)
-        };
-        if bridge_active {
-            solve_bridge(&solver, &contacts, &g, &mut rhs_b, &mut columns, &mut z_b);
-        }
-        // Vehicle: z_v = g + B_v^{-1} E S N z_b.
-        let mut z_v = g;
-        if bridge_active {
-            for c in &contacts {
-                if let Some(d) = vehicle.wheels[c.wheel].axle_dof {
-                    let f = solver.coupling[c.wheel] * c.shape.dot(&z_b);
-                    z_v.axpy(f, &solver.vehicle_inverse.column(d), 1.0);
-                }
+            let g = if nv > 0 {
+                &solver.vehicle_inverse * &rhs_v
+            } else {
+                DVector::zeros(0)
+            };
+            if bridge_active {
+                solve_bridge(solver, &contacts, &g, &mut rhs_b, &mut columns, &mut z_b);
             }
-            coef.update(&mut sb.u, &mut sb.v, &mut sb.a, &z_b);
+            // Vehicle: z_v = g + B_v^{-1} E S N z_b.
+            let mut z_v = g;
+            if bridge_active {
+                for c in &contacts {
+                    if let Some(d) = vehicle.wheels[c.wheel].axle_dof {
+                        let f = solver.coupling[c.wheel] * c.shape.dot(&z_b);
+                        z_v.axpy(f, &solver.vehicle_inverse.column(d), 1.0);
+                    }
+                }
+                coef.update(&mut sb.u, &mut sb.v, &mut sb.a, &z_b);
+            }
+            coef.update(&mut sv.u, &mut sv.v, &mut sv.a, z_v.as_slice());
+            loads_now = loads_next;
+            if let Some(out) = out.as_deref_mut() {
+                out.record(solver, t + dt, sb, sv);
+            }
         }
-        coef.update(&mut sv.u, &mut sv.v, &mut sv.a, z_v.as_slice());
-        loads_now = loads_next;
-        out.record(&solver, t + dt, &sb, &sv);
     }
-    Ok(out.finish())
 }
 
 /// Solves the bridge block with the wheels' coupling for the bridge displacement `z_b`.
@@ -380,7 +488,11 @@ fn solve_bridge(
         let mut col = DVector::zeros(y.len());
         for k in 0..4 {
             if c.shape.weights[k] != 0.0 {
-                col.axpy(c.shape.weights[k], &s.bridge_inverse.column(c.shape.dofs[k]), 1.0);
+                col.axpy(
+                    c.shape.weights[k],
+                    &s.bridge_inverse.column(c.shape.dofs[k]),
+                    1.0,
+                );
             }
         }
         columns.push(col);
@@ -424,17 +536,23 @@ fn initial_state(s: &Solver) -> Result<(State, State)> {
     let mut k = DMatrix::zeros(n, n);
     let mut c = DMatrix::zeros(n, n);
     let mut m = DMatrix::zeros(n, n);
-    k.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.beam.stiffness);
-    c.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.damping_matrix);
+    k.view_mut((0, 0), (nb, nb))
+        .copy_from(&s.bridge.beam.stiffness);
+    c.view_mut((0, 0), (nb, nb))
+        .copy_from(&s.bridge.damping_matrix);
     m.view_mut((0, 0), (nb, nb)).copy_from(&s.bridge.beam.mass);
-    k.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.stiffness);
+    k.view_mut((nb, nb), (nv, nv))
+        .copy_from(&s.vehicle.stiffness);
     c.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.damping);
     m.view_mut((nb, nb), (nv, nv)).copy_from(&s.vehicle.mass);
     let mut contacts = Vec::new();
     s.contacts(0.0, &mut contacts);
     for ct in &contacts {
         let w = &s.vehicle.wheels[ct.wheel];
-        for (mat, coef) in [(&mut k, w.tyre_stiffness_npm), (&mut c, w.tyre_damping_nspm)] {
+        for (mat, coef) in [
+            (&mut k, w.tyre_stiffness_npm),
+            (&mut c, w.tyre_damping_nspm),
+        ] {
             couple(mat, &ct.shape, w.axle_dof.map(|d| nb + d), coef);
         }
     }
@@ -479,8 +597,16 @@ fn initial_state(s: &Solver) -> Result<(State, State)> {
     let (vb, vv) = split(&v);
     let (ab, av) = split(&a);
     Ok((
-        State { u: ub, v: vb, a: ab },
-        State { u: uv, v: vv, a: av },
+        State {
+            u: ub,
+            v: vb,
+            a: ab,
+        },
+        State {
+            u: uv,
+            v: vv,
+            a: av,
+        },
     ))
 }
 

@@ -26,7 +26,10 @@ impl Crack {
         if !(0.0..=0.9).contains(&self.delta) {
             return Err(VbiError::config(
                 "crack.delta",
-                format!("must lie in [0, 0.9] (the paper uses 0 to 0.5), got {}", self.delta),
+                format!(
+                    "must lie in [0, 0.9] (the paper uses 0 to 0.5), got {}",
+                    self.delta
+                ),
             ));
         }
         if !(0.0..=span_m).contains(&self.at_m) {

@@ -27,7 +27,10 @@ impl FleetScatter {
             ("fleet.axle_percent", self.axle_percent),
         ] {
             if !(v.is_finite() && (0.0..=30.0).contains(&v)) {
-                return Err(VbiError::config(key, format!("must lie in [0, 30] %, got {v}")));
+                return Err(VbiError::config(
+                    key,
+                    format!("must lie in [0, 30] %, got {v}"),
+                ));
             }
         }
         Ok(())
@@ -93,7 +96,9 @@ mod tests {
             axle_percent: 1.0,
         };
         let fleet = sample_fleet(&base, 400, scatter, 11).expect("fleet");
-        let rel = |v: &VehicleModel, i: usize| v.axles[i].tyre_stiffness_npm / base.axles[i].tyre_stiffness_npm;
+        let rel = |v: &VehicleModel, i: usize| {
+            v.axles[i].tyre_stiffness_npm / base.axles[i].tyre_stiffness_npm
+        };
         let spread = |xs: &[f64]| {
             let m = xs.iter().sum::<f64>() / xs.len() as f64;
             (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64).sqrt()

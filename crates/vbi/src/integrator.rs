@@ -102,7 +102,14 @@ impl StepCoefficients {
     }
 
     /// The M- and C-weighted state combinations that enter R_hat.
-    pub fn rhs_combinations(&self, u: &[f64], v: &[f64], a: &[f64], wm: &mut [f64], wc: &mut [f64]) {
+    pub fn rhs_combinations(
+        &self,
+        u: &[f64],
+        v: &[f64],
+        a: &[f64],
+        wm: &mut [f64],
+        wc: &mut [f64],
+    ) {
         for i in 0..u.len() {
             wm[i] = self.m_u * u[i] + self.m_v * v[i] + self.m_a * a[i];
             wc[i] = self.k_u * u[i] + self.k_v * v[i] + self.k_a * a[i];

@@ -46,5 +46,7 @@ pub use fleet::{FleetScatter, sample_fleet};
 pub use modal::{Modes, modal_analysis};
 pub use motion::{Scheme, SolverSettings, SpeedProfile};
 pub use road::{IsoSynthesis, RoadClass, RoadProfile};
-pub use scenario::{NoiseConfig, RoadConfig, RoadSurface, Scenario, Simulated, VehicleConfig, VehiclePreset};
+pub use scenario::{
+    NoiseConfig, RoadConfig, RoadSurface, Scenario, Simulated, VehicleConfig, VehiclePreset,
+};
 pub use vehicle::{Axle, Body, VehicleModel};

@@ -31,7 +31,10 @@ impl SpeedProfile {
         if !self.accel_mps2.is_finite() || self.accel_mps2.abs() > 10.0 {
             return Err(VbiError::config(
                 "motion.accel_mps2",
-                format!("must be finite with |a| <= 10 m/s^2, got {}", self.accel_mps2),
+                format!(
+                    "must be finite with |a| <= 10 m/s^2, got {}",
+                    self.accel_mps2
+                ),
             ));
         }
         Ok(())
@@ -95,6 +98,10 @@ pub struct SolverSettings {
     /// Free vibration simulated after the last axle has left the bridge.
     #[serde(default)]
     pub tail_s: f64,
+    /// How long the vehicle drives alone before the start to settle into steady state on the
+    /// road; absent: long enough for its slowest mode to decay to 1e-4; 0: start quasi-static.
+    #[serde(default)]
+    pub settle_s: Option<f64>,
 }
 
 fn default_dt() -> f64 {
@@ -107,6 +114,7 @@ impl Default for SolverSettings {
             dt_s: default_dt(),
             scheme: Scheme::default(),
             tail_s: 0.0,
+            settle_s: None,
         }
     }
 }
@@ -120,6 +128,14 @@ impl SolverSettings {
         }
         if !(self.tail_s.is_finite() && (0.0..=600.0).contains(&self.tail_s)) {
             return Err(VbiError::config("solver.tail_s", "must lie in [0, 600] s"));
+        }
+        if let Some(t) = self.settle_s
+            && !(t.is_finite() && (0.0..=600.0).contains(&t))
+        {
+            return Err(VbiError::config(
+                "solver.settle_s",
+                "must lie in [0, 600] s",
+            ));
         }
         if let Scheme::WilsonTheta { theta } = self.scheme
             && !(1.37..=2.0).contains(&theta)

@@ -77,7 +77,7 @@ impl std::str::FromStr for RoadClass {
 
 /// Spectral band and synthesis settings of an ISO road.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct IsoSynthesis {
     pub n_min_cycle_per_m: f64,
     pub n_max_cycle_per_m: f64,
@@ -112,7 +112,7 @@ pub enum RoadProfile {
         /// Sum of Gd(n_i) dn: the profile's exact variance.
         variance_m2: f64,
     },
-    /// Measured samples, linearly interpolated; undefined outside their range.
+    /// Measured samples, linearly interpolated; flat (the end heights) outside their range.
     Samples { x_m: Vec<f64>, h_m: Vec<f64> },
 }
 
@@ -149,7 +149,10 @@ impl RoadProfile {
             ));
         }
         if !(x_end_m > x_start_m && (x_end_m - x_start_m).is_finite()) {
-            return Err(VbiError::config("road", "profile range must be finite and non-empty"));
+            return Err(VbiError::config(
+                "road",
+                "profile range must be finite and non-empty",
+            ));
         }
         let mut n = (s.min_period_m / s.grid_step_m).ceil().max(16.0) as usize;
         n = n.next_power_of_two();
@@ -269,6 +272,13 @@ impl RoadProfile {
                 (h, dh / step_m)
             }
             Self::Samples { x_m: xs, h_m: hs } => {
+                // Flat continuation outside the measured range (used only while settling).
+                if x_m < xs[0] {
+                    return (hs[0], 0.0);
+                }
+                if x_m > xs[xs.len() - 1] {
+                    return (hs[hs.len() - 1], 0.0);
+                }
                 let k = match xs.binary_search_by(|v| v.total_cmp(&x_m)) {
                     Ok(k) => k.min(xs.len() - 2),
                     Err(k) => k.clamp(1, xs.len() - 1) - 1,

@@ -27,7 +27,12 @@ pub enum VehiclePreset {
 }
 
 impl VehiclePreset {
-    pub const ALL: [Self; 4] = [Self::Sprung, Self::Quarter, Self::QuarterPair, Self::TruckTrailer];
+    pub const ALL: [Self; 4] = [
+        Self::Sprung,
+        Self::Quarter,
+        Self::QuarterPair,
+        Self::TruckTrailer,
+    ];
 
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -245,7 +250,10 @@ impl Scenario {
         self.solver.validate()?;
         require_non_negative("road.approach_m", self.road.approach_m)?;
         if self.road.class == RoadSurface::Csv && self.road.csv.is_none() {
-            return Err(VbiError::config("road.csv", "class = \"csv\" needs a csv path"));
+            return Err(VbiError::config(
+                "road.csv",
+                "class = \"csv\" needs a csv path",
+            ));
         }
         if !(self.noise.percent.is_finite() && (0.0..=100.0).contains(&self.noise.percent)) {
             return Err(VbiError::config("noise.percent", "must lie in [0, 100]"));
@@ -254,7 +262,11 @@ impl Scenario {
     }
 
     /// Builds the road; `csv_text` is the content of `road.csv` when the class is "csv".
-    pub fn road_profile(&self, vehicle_length_m: f64, csv_text: Option<&str>) -> Result<RoadProfile> {
+    pub fn road_profile(
+        &self,
+        vehicle_length_m: f64,
+        csv_text: Option<&str>,
+    ) -> Result<RoadProfile> {
         let r = &self.road;
         match r.class {
             RoadSurface::Smooth => Ok(RoadProfile::Smooth),
@@ -317,9 +329,17 @@ impl Scenario {
         if self.noise.percent > 0.0 {
             let base = self.noise.seed.unwrap_or(self.seed ^ 0x6e6f_6973_6531);
             for (i, axle) in crossing.axles.iter_mut().enumerate() {
-                add_noise(&mut axle.accel_mps2, self.noise.percent, base.wrapping_add(i as u64))?;
+                add_noise(
+                    &mut axle.accel_mps2,
+                    self.noise.percent,
+                    base.wrapping_add(i as u64),
+                )?;
             }
-            add_noise(&mut crossing.midspan_accel_mps2, self.noise.percent, base.wrapping_add(1000))?;
+            add_noise(
+                &mut crossing.midspan_accel_mps2,
+                self.noise.percent,
+                base.wrapping_add(1000),
+            )?;
         }
         Ok(crossing)
     }

@@ -45,7 +45,11 @@ pub fn section_for_span(span_m: f64) -> Result<Section> {
         what: "built-in presets/sections.toml".into(),
         reason: e.to_string(),
     })?;
-    if let Some(s) = table.single.iter().find(|s| (s.span_m - span_m).abs() < 1e-9) {
+    if let Some(s) = table
+        .single
+        .iter()
+        .find(|s| (s.span_m - span_m).abs() < 1e-9)
+    {
         return Ok(Section {
             name: s.name.clone(),
             youngs_modulus_pa: table.youngs_modulus_pa,

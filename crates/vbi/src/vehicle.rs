@@ -82,7 +82,10 @@ impl VehicleModel {
     pub fn validate(&self) -> Result<()> {
         require_positive("vehicle.gravity_mps2", self.gravity_mps2)?;
         if self.axles.is_empty() {
-            return Err(VbiError::config("vehicle.axles", "a vehicle needs at least one axle"));
+            return Err(VbiError::config(
+                "vehicle.axles",
+                "a vehicle needs at least one axle",
+            ));
         }
         for (b, body) in self.bodies.iter().enumerate() {
             let key = |f: &str| format!("vehicle.bodies[{b}].{f}");
@@ -94,14 +97,21 @@ impl VehicleModel {
                 return Err(VbiError::config(key("x_cg_m"), "must be finite"));
             }
             if self.bodies[..b].iter().any(|o| o.name == body.name) {
-                return Err(VbiError::config(key("name"), format!("duplicate body `{}`", body.name)));
+                return Err(VbiError::config(
+                    key("name"),
+                    format!("duplicate body `{}`", body.name),
+                ));
             }
             let carried: Vec<&Axle> = self
                 .axles
                 .iter()
                 .filter(|a| a.body.as_deref() == Some(body.name.as_str()))
                 .collect();
-            let needed = if body.pitch_inertia_kgm2.is_some() { 2 } else { 1 };
+            let needed = if body.pitch_inertia_kgm2.is_some() {
+                2
+            } else {
+                1
+            };
             let distinct = carried
                 .iter()
                 .map(|a| a.x_m)
@@ -119,7 +129,11 @@ impl VehicleModel {
                         "body `{}` is carried by {distinct} axle position(s) but needs {needed} \
                          ({})",
                         body.name,
-                        if needed == 2 { "it pitches" } else { "it bounces" }
+                        if needed == 2 {
+                            "it pitches"
+                        } else {
+                            "it bounces"
+                        }
                     ),
                 ));
             }
@@ -130,7 +144,10 @@ impl VehicleModel {
             if !a.x_m.is_finite() || a.x_m < last_x {
                 return Err(VbiError::config(
                     key("x_m"),
-                    format!("axles must be listed front to rear (x_m non-decreasing), got {}", a.x_m),
+                    format!(
+                        "axles must be listed front to rear (x_m non-decreasing), got {}",
+                        a.x_m
+                    ),
                 ));
             }
             last_x = a.x_m;
@@ -221,7 +238,9 @@ impl VehicleModel {
                     .bodies
                     .iter()
                     .position(|body| &body.name == name)
-                    .ok_or_else(|| VbiError::config(format!("vehicle.axles[{i}].body"), "unknown body"))?;
+                    .ok_or_else(|| {
+                        VbiError::config(format!("vehicle.axles[{i}].body"), "unknown body")
+                    })?;
                 let body = &self.bodies[b];
                 // Suspension stretch = y_u - (y_s + lever * theta); lever > 0 ahead of the CG.
                 let mut a = vec![(u, 1.0), (first[b], -1.0)];
@@ -249,7 +268,10 @@ impl VehicleModel {
             .clone()
             .cholesky()
             .ok_or_else(|| {
-                VbiError::numerical("vehicle statics", "stiffness on rigid ground is not positive definite")
+                VbiError::numerical(
+                    "vehicle statics",
+                    "stiffness on rigid ground is not positive definite",
+                )
             })?
             .solve(&gravity);
         let static_loads_n = self
