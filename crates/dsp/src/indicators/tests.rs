@@ -1,0 +1,170 @@
+//! Unit tests of the indicators on spectra with known answers.
+
+use std::f64::consts::PI;
+
+use super::*;
+use crate::psd::{Detrend, NfftPolicy, PeriodogramOptions, Window, periodogram};
+
+/// Power response of a single-degree-of-freedom oscillator on a fine grid.
+fn sdof_spectrum(fn_hz: f64, xi: f64, df_hz: f64) -> Spectrum {
+    let freq_hz: Vec<f64> = (0..2000).map(|k| k as f64 * df_hz).collect();
+    let density = freq_hz
+        .iter()
+        .map(|&f| 1.0 / ((fn_hz * fn_hz - f * f).powi(2) + (2.0 * xi * fn_hz * f).powi(2)))
+        .collect();
+    Spectrum {
+        freq_hz,
+        density,
+        resolution_hz: df_hz,
+    }
+}
+
+#[test]
+fn sdof_peak_and_half_power_damping() {
+    let (fn_hz, xi) = (5.65, 0.02);
+    let spec = sdof_spectrum(fn_hz, xi, 0.01);
+    let band = Band::around(fn_hz, 1.0).expect("valid band");
+    let ind = indicators(&spec, None, band, &IndicatorOptions::default()).expect("valid");
+    // The power response peaks at f_n sqrt(1 - 2 xi^2).
+    let f_peak = fn_hz * (1.0 - 2.0 * xi * xi).sqrt();
+    assert!(
+        (ind.peak_freq_hz - f_peak).abs() < 1e-3,
+        "{}",
+        ind.peak_freq_hz
+    );
+    let est = ind.damping_ratio.expect("resolved");
+    assert!((est - xi).abs() < 0.01 * xi, "xi estimate {est}");
+    println!("sdof: xi estimate {est:.5} for {xi}");
+    assert!(!ind.peak_at_band_edge);
+    assert_eq!(ind.band_power_ratio, None);
+}
+
+#[test]
+fn damped_free_decay_resolves_damping() {
+    // 60 s of a 2 %-damped 5 Hz decay: the peak spans ~13 resolution widths.
+    let (fs_hz, fn_hz, xi): (f64, f64, f64) = (100.0, 5.0, 0.02);
+    let wn = 2.0 * PI * fn_hz;
+    let wd = wn * (1.0 - xi * xi).sqrt();
+    let x: Vec<f64> = (0..6000)
+        .map(|k| {
+            let t = k as f64 / fs_hz;
+            (-xi * wn * t).exp() * (wd * t).sin()
+        })
+        .collect();
+    let spec = periodogram(&x, fs_hz, &PeriodogramOptions::paper()).expect("valid");
+    let band = Band::around(fn_hz, 1.5).expect("valid band");
+    let ind = indicators(&spec, None, band, &IndicatorOptions::default()).expect("valid");
+    let est = ind.damping_ratio.expect("long record resolves the peak");
+    assert!((est - xi).abs() < 0.05 * xi, "xi estimate {est}");
+    println!("free decay: xi estimate {est:.5} for {xi}");
+    assert!(
+        (ind.peak_freq_hz - wd / (2.0 * PI)).abs() < 0.01,
+        "{}",
+        ind.peak_freq_hz
+    );
+}
+
+#[test]
+fn short_record_gives_no_damping_estimate() {
+    // 1 s at 2 %: the true half-power width (0.23 Hz) is far below the
+    // rectangular window's 0.89 Hz, so the estimate must be withheld.
+    let fs_hz = 1000.0;
+    let wn = 2.0 * PI * 5.65;
+    let x: Vec<f64> = (0..1000)
+        .map(|k| {
+            let t = k as f64 / fs_hz;
+            (-0.02 * wn * t).exp() * (wn * t).sin()
+        })
+        .collect();
+    let spec = periodogram(&x, fs_hz, &PeriodogramOptions::paper()).expect("valid");
+    let band = Band::around(5.65, 3.0).expect("valid band");
+    let ind = indicators(&spec, None, band, &IndicatorOptions::default()).expect("valid");
+    assert_eq!(ind.damping_ratio, None);
+    assert_eq!(ind.half_power_bandwidth_hz, None);
+    // The paper's grid: 1000 Hz / 1024.
+    assert!((ind.df_hz - 1000.0 / 1024.0).abs() < 1e-12);
+}
+
+#[test]
+fn parabolic_peak_frequency_of_off_bin_sine() {
+    let fs_hz = 1000.0;
+    let opts = PeriodogramOptions {
+        window: Window::Hann,
+        detrend: Detrend::None,
+        nfft: NfftPolicy::Length,
+    };
+    let mut worst_bins: f64 = 0.0;
+    for step in 0..10 {
+        let f_true = 20.0 + 0.1 * step as f64;
+        let x: Vec<f64> = (0..1000)
+            .map(|k| (2.0 * PI * f_true * k as f64 / fs_hz).sin())
+            .collect();
+        let spec = periodogram(&x, fs_hz, &opts).expect("valid");
+        let peak = find_peak(&spec, Band::around(f_true, 5.0).expect("band")).expect("peak");
+        worst_bins = worst_bins.max((peak.freq_hz - f_true).abs() / spec.df_hz());
+    }
+    // A parabola on a Hann main lobe is biased by at most ~0.1 bin.
+    assert!(worst_bins < 0.12, "worst parabolic error {worst_bins} bins");
+    println!("parabolic peak: worst error {worst_bins:.3} bins");
+}
+
+#[test]
+fn band_power_and_ratio() {
+    let fs_hz = 1000.0;
+    let amp = 0.3;
+    let x: Vec<f64> = (0..2000)
+        .map(|k| amp * (2.0 * PI * 40.3 * k as f64 / fs_hz).sin())
+        .collect();
+    let half: Vec<f64> = x.iter().map(|v| 0.5 * v).collect();
+    let opts = PeriodogramOptions {
+        window: Window::Hann,
+        ..PeriodogramOptions::paper()
+    };
+    let spec = periodogram(&x, fs_hz, &opts).expect("valid");
+    let spec_half = periodogram(&half, fs_hz, &opts).expect("valid");
+    let band = Band::around(40.3, 5.0).expect("band");
+    let power = band_power(&spec, band).expect("power");
+    // The Hann density integrates to the mean square of the windowed record
+    // scaled back by sum(w^2): A^2 / 2 within leakage.
+    assert!(
+        (power - amp * amp / 2.0).abs() < 1e-3 * amp * amp,
+        "{power}"
+    );
+    let ind =
+        indicators(&spec_half, Some(&spec), band, &IndicatorOptions::default()).expect("valid");
+    let ratio = ind.band_power_ratio.expect("reference given");
+    assert!((ratio - 0.25).abs() < 1e-12, "{ratio}");
+}
+
+#[test]
+fn peak_on_band_edge_is_flagged_and_errors_are_typed() {
+    let spec = sdof_spectrum(5.0, 0.02, 0.05);
+    let band = Band::new(5.5, 7.0).expect("band");
+    let peak = find_peak(&spec, band).expect("peak");
+    assert!(peak.at_band_edge);
+    assert_eq!(half_power_damping(&spec, &peak, 3.0), None);
+    assert!(matches!(
+        band_power(&spec, Band::new(5.001, 5.002).expect("band")),
+        Err(DspError::EmptyBand { .. })
+    ));
+    assert!(matches!(
+        Band::new(3.0, 2.0),
+        Err(DspError::InvalidParameter { what: "hi_hz", .. })
+    ));
+    let mut bad = spec.clone();
+    bad.density.pop();
+    assert!(matches!(
+        find_peak(&bad, band),
+        Err(DspError::LengthMismatch { .. })
+    ));
+    let zero = Spectrum {
+        density: vec![0.0; spec.len()],
+        ..spec.clone()
+    };
+    assert_eq!(
+        band_power_ratio(&spec, &zero, band),
+        Err(DspError::ZeroReference {
+            what: "single-axle band power"
+        })
+    );
+}
