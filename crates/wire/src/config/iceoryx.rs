@@ -1,0 +1,154 @@
+//! iceoryx2.toml: the shared-memory services between `driveby acquire` and `driveby process`,
+//! with the buffer sizes each needs. Each publish-subscribe service has a paired event service,
+//! because an iceoryx2 WaitSet wakes on a Listener, not on a Subscriber.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Check, ConfigError, parse_toml, read};
+
+/// All services and the node name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Iceoryx2Config {
+    /// iceoryx2 node name of the publishing daemon.
+    pub node_name: String,
+    /// Axle sample batches (`AccelBatch`).
+    pub accel: ServiceConfig,
+    /// GNSS fixes (`GnssFix`).
+    pub gnss: ServiceConfig,
+    /// Vehicle speed samples (`SpeedSample`).
+    pub speed: ServiceConfig,
+    /// Node health (`NodeHealth`).
+    pub health: ServiceConfig,
+}
+
+/// One publish-subscribe service and its event service.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceConfig {
+    /// Publish-subscribe service name.
+    pub service: String,
+    /// Event service name; notified after each publish.
+    pub event: String,
+    /// Samples a subscriber can hold before the oldest is overwritten.
+    pub subscriber_max_buffer_size: usize,
+    /// Samples a late subscriber receives on connecting.
+    pub history_size: usize,
+    /// Most subscribers.
+    pub max_subscribers: usize,
+    /// Most publishers.
+    pub max_publishers: usize,
+}
+
+impl ServiceConfig {
+    fn new(service: &str, buffer: usize) -> Self {
+        Self {
+            service: service.to_owned(),
+            event: format!("{service}/event"),
+            subscriber_max_buffer_size: buffer,
+            history_size: 0,
+            max_subscribers: 4,
+            max_publishers: 1,
+        }
+    }
+}
+
+impl Default for Iceoryx2Config {
+    fn default() -> Self {
+        Self {
+            node_name: "driveby-acquire".to_owned(),
+            accel: ServiceConfig::new("driveby/trailer/accel", 512),
+            gnss: ServiceConfig::new("driveby/gnss/fix", 128),
+            speed: ServiceConfig::new("driveby/vehicle/speed", 128),
+            health: ServiceConfig::new("driveby/acquire/health", 16),
+        }
+    }
+}
+
+fn valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 255
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"/_-.".contains(&b))
+}
+
+const NAME_RULE: &str = "1 to 255 characters from A-Z a-z 0-9 / _ - .";
+
+impl Iceoryx2Config {
+    /// Reads, parses and validates an iceoryx2.toml.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        Self::from_toml_str(&read(path)?, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = parse_toml(text, origin)?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// The services with their TOML table names.
+    pub fn services(&self) -> [(&'static str, &ServiceConfig); 4] {
+        [
+            ("accel", &self.accel),
+            ("gnss", &self.gnss),
+            ("speed", &self.speed),
+            ("health", &self.health),
+        ]
+    }
+
+    /// Checks names (valid and all distinct) and buffer sizes.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let c = Check { origin };
+        c.require(
+            valid_name(&self.node_name),
+            "node_name",
+            format!("\"{}\"", self.node_name),
+            NAME_RULE,
+        )?;
+        let mut seen: Vec<&str> = Vec::new();
+        for (table, s) in self.services() {
+            for (field, name) in [("service", &s.service), ("event", &s.event)] {
+                let key = format!("{table}.{field}");
+                c.require(valid_name(name), &key, format!("\"{name}\""), NAME_RULE)?;
+                c.require(
+                    !seen.contains(&name.as_str()),
+                    &key,
+                    format!("\"{name}\""),
+                    "a name no other service uses",
+                )?;
+                seen.push(name);
+            }
+            let buf = s.subscriber_max_buffer_size;
+            c.require(
+                (1..=65_536).contains(&buf),
+                format!("{table}.subscriber_max_buffer_size"),
+                buf,
+                "1 to 65536",
+            )?;
+            c.require(
+                s.history_size <= buf,
+                format!("{table}.history_size"),
+                s.history_size,
+                format!("0 to subscriber_max_buffer_size ({buf})"),
+            )?;
+            c.require(
+                (1..=64).contains(&s.max_subscribers),
+                format!("{table}.max_subscribers"),
+                s.max_subscribers,
+                "1 to 64",
+            )?;
+            c.require(
+                (1..=16).contains(&s.max_publishers),
+                format!("{table}.max_publishers"),
+                s.max_publishers,
+                "1 to 16",
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,102 @@
+//! Typed configuration files of firmware-config/: serde structs plus validation that names the
+//! offending key and the values it allows. Each struct has a `Default` equal to a sensible
+//! built-in configuration, so code and tests can set the same values a TOML file would.
+
+pub mod acquire;
+pub mod iceoryx;
+pub mod trailer;
+
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use thiserror::Error;
+
+pub use acquire::{AcquireConfig, Compression, HealthConfig, RecordConfig, SourceConfig};
+pub use iceoryx::{Iceoryx2Config, ServiceConfig};
+pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig};
+
+/// A configuration file that could not be read, parsed or accepted.
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key, a wrong type or an unknown variant (the message names the
+    /// key and, for variants, the allowed values).
+    #[error("{origin}: {message}")]
+    Parse {
+        /// The file or other origin.
+        origin: String,
+        /// The parser's description.
+        message: String,
+    },
+    /// A value of the right type outside what is allowed.
+    #[error("{origin}: {key} = {value} is not allowed (allowed: {allowed})")]
+    Invalid {
+        /// The file or other origin.
+        origin: String,
+        /// Dotted key path, e.g. `node[1].axle`.
+        key: String,
+        /// The value found.
+        value: String,
+        /// What would be accepted.
+        allowed: String,
+    },
+}
+
+/// Parses TOML `text`; `origin` names it in errors.
+pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Parse {
+        origin: origin.to_owned(),
+        message: e.to_string().trim_end().to_owned(),
+    })
+}
+
+/// Reads a file to a string with a typed error.
+pub(crate) fn read(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Collects validation failures for one file.
+pub(crate) struct Check<'a> {
+    pub origin: &'a str,
+}
+
+impl Check<'_> {
+    /// Fails with `key = value` and the allowed values unless `ok`.
+    pub fn require(
+        &self,
+        ok: bool,
+        key: impl Into<String>,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Result<(), ConfigError> {
+        if ok {
+            return Ok(());
+        }
+        Err(ConfigError::Invalid {
+            origin: self.origin.to_owned(),
+            key: key.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        })
+    }
+
+    /// A finite number within `[lo, hi]`.
+    pub fn range(&self, key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        self.require(
+            value.is_finite() && (lo..=hi).contains(&value),
+            key,
+            value,
+            format!("a number from {lo} to {hi}"),
+        )
+    }
+}
