@@ -83,15 +83,7 @@ impl BridgeConfig {
         ) {
             (Some(e), Some(mu), Some(j)) => (e, mu, j),
             (e, mu, j) => {
-                let s = section_for_span(self.span_m).map_err(|err| {
-                    VbiError::config(
-                        "bridge.span_m",
-                        format!(
-                            "no section given and the span table has none: {err}; set \
-                             youngs_modulus_pa, mass_per_length_kgpm and second_moment_m4"
-                        ),
-                    )
-                })?;
+                let s = section_for_span(self.span_m)?;
                 (
                     e.unwrap_or(s.youngs_modulus_pa),
                     mu.unwrap_or(s.mass_per_length_kgpm),

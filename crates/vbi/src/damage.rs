@@ -21,7 +21,23 @@ pub struct Crack {
     pub beam_depth_m: f64,
 }
 
+/// Crack position the paper leaves open, chosen so the model meets its Table 3 (quarter span of
+/// the 15 m beam); see `tests/beam_analytic.rs`.
+pub const PAPER_CRACK_AT_M: f64 = 3.75;
+/// Beam depth the paper leaves open, chosen with [`PAPER_CRACK_AT_M`].
+pub const PAPER_BEAM_DEPTH_M: f64 = 1.1;
+
 impl Crack {
+    /// A crack of relative depth `delta` where the paper's Table 3 is met (quarter span, 1.1 m
+    /// deep beam).
+    pub fn paper(delta: f64) -> Self {
+        Self {
+            delta,
+            at_m: PAPER_CRACK_AT_M,
+            beam_depth_m: PAPER_BEAM_DEPTH_M,
+        }
+    }
+
     fn validate(&self, span_m: f64) -> Result<()> {
         if !(0.0..=0.9).contains(&self.delta) {
             return Err(VbiError::config(

@@ -39,7 +39,7 @@ pub mod vehicle;
 pub use beam::{Beam, BeamProperties, Support};
 pub use bridge::{Bridge, BridgeConfig};
 pub use coupled::{AxleTrace, Crossing, RunSpan, VehicleBlock, run};
-pub use damage::Crack;
+pub use damage::{Crack, PAPER_BEAM_DEPTH_M, PAPER_CRACK_AT_M};
 pub use damping::{Damping, DampingModel};
 pub use error::{Result, VbiError};
 pub use fleet::{FleetScatter, sample_fleet};

@@ -59,11 +59,6 @@ fn span_table_gives_the_papers_beams() {
     assert!(err.to_string().contains("bridge.span_m"), "{err}");
 }
 
-/// The crack location and beam depth the paper leaves open: chosen so the Sinha model meets
-/// Table 3 (crack at quarter span, 1.1 m deep beam; see the crate README).
-pub const CRACK_AT_M: f64 = 3.75;
-pub const BEAM_DEPTH_M: f64 = 1.1;
-
 #[test]
 fn crack_model_meets_table_3_within_two_percent() {
     let expected = [5.65, 5.53, 5.40, 5.26, 5.11, 4.97];
@@ -72,11 +67,10 @@ fn crack_model_meets_table_3_within_two_percent() {
         let mut cfg = BridgeConfig::paper();
         let delta = k as f64 / 10.0;
         if k > 0 {
-            cfg.cracks.push(Crack {
-                delta,
-                at_m: CRACK_AT_M,
-                beam_depth_m: BEAM_DEPTH_M,
-            });
+            // Crack location and beam depth are not in the paper: quarter span and a 1.1 m
+            // deep beam meet Table 3 best (a scan over 3.5-7.5 m and 0.4-2 m; midspan with a
+            // 0.6 m beam also stays within 1.2 %).
+            cfg.cracks.push(Crack::paper(delta));
         }
         let f1 = Bridge::build(&cfg)
             .expect("cracked bridge")
