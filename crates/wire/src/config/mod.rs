@@ -3,6 +3,7 @@
 //! built-in configuration, so code and tests can set the same values a TOML file would.
 
 pub mod acquire;
+pub mod bridges;
 pub mod iceoryx;
 pub mod trailer;
 
@@ -12,6 +13,7 @@ use serde::de::DeserializeOwned;
 use thiserror::Error;
 
 pub use acquire::{AcquireConfig, Compression, HealthConfig, RecordConfig, SourceConfig};
+pub use bridges::{BridgeEntry, BridgesConfig, DeckPosition, LatLon};
 pub use iceoryx::{Iceoryx2Config, ServiceConfig};
 pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig};
 
