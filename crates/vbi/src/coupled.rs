@@ -150,10 +150,23 @@ struct Contact {
     shape: ShapeVector,
 }
 
-/// Loads at one instant: on the vehicle DOFs, and on the bridge as (shape, downward force).
+/// One wheel at one instant: road under it and its place on the deck (zero shape off it).
+#[derive(Clone, Copy)]
+struct WheelSample {
+    road_m: f64,
+    slope: f64,
+    shape: ShapeVector,
+    /// Static plus road force on the deck, N downward (meaningful where `shape` is non-zero).
+    deck_force_n: f64,
+}
+
+/// Loads at one instant, kept per wheel so the recorder can reuse them.
+#[derive(Default)]
 struct Loads {
+    t_s: f64,
+    speed_mps: f64,
     vehicle: Vec<f64>,
-    bridge: Vec<(ShapeVector, f64)>,
+    wheels: Vec<WheelSample>,
 }
 
 /// Precomputed, constant parts of the stepping problem.
@@ -190,26 +203,57 @@ impl Solver<'_> {
         }
     }
 
-    /// Road and static loads at time t (the bridge part only for wheels on the deck).
-    fn loads(&self, t: f64) -> Loads {
+    /// Road and static loads at time t, written into `out` without allocating.
+    fn fill_loads(&self, t: f64, out: &mut Loads) {
         let xf = self.x_front(t);
         let speed = self.motion.speed_at(t);
-        let mut vehicle = vec![0.0; self.vehicle.dofs()];
-        let mut bridge = Vec::new();
+        out.t_s = t;
+        out.speed_mps = speed;
+        out.vehicle.clear();
+        out.vehicle.resize(self.vehicle.dofs(), 0.0);
+        out.wheels.clear();
         for w in &self.vehicle.wheels {
             let x = xf - w.offset_m;
             let (r, slope) = self.road.height_and_slope(x);
             let road_force = w.tyre_stiffness_npm * r + w.tyre_damping_nspm * slope * speed;
             if let Some(d) = w.axle_dof {
-                vehicle[d] += road_force;
+                out.vehicle[d] += road_force;
             }
-            let shape = self.bridge.beam.shape_at(x);
-            if !shape.is_zero() {
-                bridge.push((shape, w.static_load_n + road_force));
+            out.wheels.push(WheelSample {
+                road_m: r,
+                slope,
+                shape: self.bridge.beam.shape_at(x),
+                deck_force_n: w.static_load_n + road_force,
+            });
+        }
+    }
+
+    fn loads(&self, t: f64) -> Loads {
+        let mut out = Loads::default();
+        self.fill_loads(t, &mut out);
+        out
+    }
+}
+
+/// y += A x for a small dense matrix, column by column (nalgebra stores columns contiguously).
+fn add_matvec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
+    let rows = a.nrows();
+    if rows == 0 {
+        return;
+    }
+    for (col, xj) in a.as_slice().chunks_exact(rows).zip(x) {
+        if *xj != 0.0 {
+            for (yi, aij) in y.iter_mut().zip(col) {
+                *yi += aij * xj;
             }
         }
-        Loads { vehicle, bridge }
     }
+}
+
+/// Column `j` of a dense matrix as a slice.
+fn column(a: &DMatrix<f64>, j: usize) -> &[f64] {
+    let rows = a.nrows();
+    &a.as_slice()[j * rows..(j + 1) * rows]
 }
 
 /// State of one subsystem.
@@ -272,7 +316,11 @@ pub fn run(
         || span.x_start_front_m - vehicle_length(vehicle) > bridge.span_m();
     let (mut sb, mut sv) =
         if settle_s > 0.0 && vehicle.dofs() > 0 && clear && span.x_start_front_m < -1.0 {
-            let dt_pre = SETTLE_STEP_S.min(dt.max(SETTLE_STEP_S / 4.0));
+            // Sampling well above the road's highest excitation (4 cycle/m at this speed) keeps
+            // it from aliasing into the vehicle's slow modes.
+            let dt_pre = SETTLE_STEP_S
+                .min(1.0 / (4.0 * motion.speed_mps + 5.0))
+                .max(dt);
             let pre_steps = (settle_s / dt_pre).ceil() as usize;
             let v0 = motion.speed_mps;
             let x_pre = span.x_start_front_m - v0 * dt_pre * pre_steps as f64;
@@ -292,19 +340,21 @@ pub fn run(
             initial_state(&solver)?
         };
     let mut out = Recorder::new(&solver, steps + 1);
-    out.record(&solver, 0.0, &sb, &sv);
+    out.record(&solver, &solver.loads(0.0), &sb, &sv);
     solver.step_loop(&mut sb, &mut sv, steps, Some(&mut out));
     Ok(out.finish())
 }
 
-/// Step of the settling drive: coarse, since only the vehicle's slow modes must come out right.
-const SETTLE_STEP_S: f64 = 4e-3;
+/// Longest step of the settling drive: coarse, since only the vehicle's slow modes (which the
+/// approach cannot damp out) must come out right; faster transients die on the approach.
+const SETTLE_STEP_S: f64 = 8e-3;
 
 fn vehicle_length(v: &VehicleBlock) -> f64 {
     v.wheels.iter().map(|w| w.offset_m).fold(0.0, f64::max)
 }
 
-/// Time for the vehicle's slowest-decaying mode to fall to 1e-4 of its amplitude (2 to 60 s).
+/// Time for the vehicle's slowest-decaying mode to fall to 1e-3 of its amplitude (2 to 60 s);
+/// the approach then takes it further (a factor 6 on 100 m at 20 m/s for the quarter car).
 ///
 /// Modal damping is estimated from the undamped modes (phi^T C phi / 2 per mass-normalised
 /// mode), which is ample for choosing a duration.
@@ -323,7 +373,7 @@ pub fn auto_settle_s(vehicle: &VehicleBlock) -> Result<f64> {
     if slowest <= 0.0 {
         return Ok(60.0);
     }
-    Ok(((1e4_f64).ln() / slowest).clamp(2.0, 60.0))
+    Ok(((1e3_f64).ln() / slowest).clamp(2.0, 60.0))
 }
 
 impl<'a> Solver<'a> {
@@ -377,52 +427,52 @@ impl<'a> Solver<'a> {
         let nv = vehicle.dofs();
         let mut bridge_active = sb.u.iter().any(|&x| x != 0.0);
         let mut loads_now = solver.loads(0.0);
+        let mut loads_next = solver.loads(0.0);
         let mut contacts = Vec::new();
         let (mut wm_b, mut wc_b) = (vec![0.0; nb], vec![0.0; nb]);
         let (mut wm_v, mut wc_v) = (vec![0.0; nv], vec![0.0; nv]);
-        let mut rhs_b = DVector::zeros(nb);
-        let mut rhs_v = DVector::zeros(nv);
+        let mut rhs_b = vec![0.0; nb];
+        let mut rhs_v = vec![0.0; nv];
+        let mut g = vec![0.0; nv];
         let mut z_b = vec![0.0; nb];
-        let mut columns: Vec<DVector<f64>> = Vec::new();
+        let mut scratch = BridgeScratch::new(nb);
         let lam = coef.lambda;
         for n in 0..steps {
             let t = n as f64 * dt;
-            let loads_next = solver.loads(t + dt);
+            solver.fill_loads(t + dt, &mut loads_next);
             solver.contacts(t + lam * dt, &mut contacts);
-            bridge_active |= !contacts.is_empty() || !loads_next.bridge.is_empty();
+            bridge_active |=
+                !contacts.is_empty() || loads_next.wheels.iter().any(|w| !w.shape.is_zero());
 
             // Vehicle right-hand side.
             coef.rhs_combinations(&sv.u, &sv.v, &sv.a, &mut wm_v, &mut wc_v);
-            for i in 0..nv {
-                rhs_v[i] = (1.0 - lam) * loads_now.vehicle[i] + lam * loads_next.vehicle[i];
+            for ((r, now), next) in rhs_v
+                .iter_mut()
+                .zip(&loads_now.vehicle)
+                .zip(&loads_next.vehicle)
+            {
+                *r = (1.0 - lam) * now + lam * next;
             }
-            if nv > 0 {
-                rhs_v.gemv(1.0, &vehicle.mass, &DVector::from_column_slice(&wm_v), 1.0);
-                rhs_v.gemv(
-                    1.0,
-                    &vehicle.damping,
-                    &DVector::from_column_slice(&wc_v),
-                    1.0,
-                );
-            }
+            add_matvec(&vehicle.mass, &wm_v, &mut rhs_v);
+            add_matvec(&vehicle.damping, &wc_v, &mut rhs_v);
             if bridge_active {
                 coef.rhs_combinations(&sb.u, &sb.v, &sb.a, &mut wm_b, &mut wc_b);
                 rhs_b.fill(0.0);
-                for (shape, f) in &loads_now.bridge {
-                    shape.add_scaled_to(rhs_b.as_mut_slice(), -(1.0 - lam) * f);
+                for (loads, weight) in [(&loads_now, 1.0 - lam), (&loads_next, lam)] {
+                    for w in &loads.wheels {
+                        if !w.shape.is_zero() {
+                            w.shape.add_scaled_to(&mut rhs_b, -weight * w.deck_force_n);
+                        }
+                    }
                 }
-                for (shape, f) in &loads_next.bridge {
-                    shape.add_scaled_to(rhs_b.as_mut_slice(), -lam * f);
-                }
-                solver.mass_b.mul_add(&wm_b, rhs_b.as_mut_slice());
-                solver.damping_b.mul_add(&wc_b, rhs_b.as_mut_slice());
+                solver.mass_b.mul_add(&wm_b, &mut rhs_b);
+                solver.damping_b.mul_add(&wc_b, &mut rhs_b);
                 // Tyre damping couples the C-weighted state terms across the contact.
                 for c in &contacts {
                     let w = &vehicle.wheels[c.wheel];
                     if w.tyre_damping_nspm != 0.0 {
                         let rel = c.shape.dot(&wc_b) - w.axle_dof.map_or(0.0, |d| wc_v[d]);
-                        c.shape
-                            .add_scaled_to(rhs_b.as_mut_slice(), w.tyre_damping_nspm * rel);
+                        c.shape.add_scaled_to(&mut rhs_b, w.tyre_damping_nspm * rel);
                         if let Some(d) = w.axle_dof {
                             // C_v already holds the tyre's own diagonal term.
                             rhs_v[d] -= w.tyre_damping_nspm * c.shape.dot(&wc_b);
@@ -430,30 +480,42 @@ impl<'a> Solver<'a> {
                     }
                 }
             }
-            let g = if nv > 0 {
-                &solver.vehicle_inverse * &rhs_v
-            } else {
-                DVector::zeros(0)
-            };
+            g.fill(0.0);
+            add_matvec(&solver.vehicle_inverse, &rhs_v, &mut g);
             if bridge_active {
-                solve_bridge(solver, &contacts, &g, &mut rhs_b, &mut columns, &mut z_b);
-            }
-            // Vehicle: z_v = g + B_v^{-1} E S N z_b.
-            let mut z_v = g;
-            if bridge_active {
+                solve_bridge(solver, &contacts, &g, &mut rhs_b, &mut scratch, &mut z_b);
+                // Vehicle: z_v = g + B_v^{-1} E S N z_b.
                 for c in &contacts {
                     if let Some(d) = vehicle.wheels[c.wheel].axle_dof {
                         let f = solver.coupling[c.wheel] * c.shape.dot(&z_b);
-                        z_v.axpy(f, &solver.vehicle_inverse.column(d), 1.0);
+                        for (gi, bi) in g.iter_mut().zip(column(&solver.vehicle_inverse, d)) {
+                            *gi += f * bi;
+                        }
                     }
                 }
                 coef.update(&mut sb.u, &mut sb.v, &mut sb.a, &z_b);
             }
-            coef.update(&mut sv.u, &mut sv.v, &mut sv.a, z_v.as_slice());
-            loads_now = loads_next;
+            coef.update(&mut sv.u, &mut sv.v, &mut sv.a, &g);
+            std::mem::swap(&mut loads_now, &mut loads_next);
             if let Some(out) = out.as_deref_mut() {
-                out.record(solver, t + dt, sb, sv);
+                out.record(solver, &loads_now, sb, sv);
             }
+        }
+    }
+}
+
+/// Buffers of the bridge solve, reused across steps.
+struct BridgeScratch {
+    y: Vec<f64>,
+    /// A^{-1} N_i^T for each wheel on the deck, one after another.
+    columns: Vec<f64>,
+}
+
+impl BridgeScratch {
+    fn new(nb: usize) -> Self {
+        Self {
+            y: vec![0.0; nb],
+            columns: Vec::with_capacity(8 * nb),
         }
     }
 }
@@ -465,37 +527,46 @@ impl<'a> Solver<'a> {
 fn solve_bridge(
     s: &Solver,
     contacts: &[Contact],
-    g: &DVector<f64>,
-    rhs_b: &mut DVector<f64>,
-    columns: &mut Vec<DVector<f64>>,
+    g: &[f64],
+    rhs_b: &mut [f64],
+    scratch: &mut BridgeScratch,
     z_b: &mut [f64],
 ) {
     let wheels = &s.vehicle.wheels;
+    let nb = rhs_b.len();
     for c in contacts {
         if let Some(d) = wheels[c.wheel].axle_dof {
-            c.shape
-                .add_scaled_to(rhs_b.as_mut_slice(), s.coupling[c.wheel] * g[d]);
+            c.shape.add_scaled_to(rhs_b, s.coupling[c.wheel] * g[d]);
         }
     }
-    let y = &s.bridge_inverse * &*rhs_b;
-    z_b.copy_from_slice(y.as_slice());
+    let y = &mut scratch.y;
+    {
+        let mut yv = nalgebra::DVectorViewMut::from_slice(y, nb);
+        let r = nalgebra::DVectorView::from_slice(rhs_b, nb);
+        yv.gemv(1.0, &s.bridge_inverse, &r, 0.0);
+    }
+    let y = &scratch.y;
+    z_b.copy_from_slice(y);
     let m = contacts.len();
     if m == 0 {
         return;
     }
-    columns.clear();
-    for c in contacts {
-        let mut col = DVector::zeros(y.len());
+    let cols = &mut scratch.columns;
+    cols.clear();
+    cols.resize(m * nb, 0.0);
+    for (i, c) in contacts.iter().enumerate() {
+        let col = &mut cols[i * nb..(i + 1) * nb];
         for k in 0..4 {
-            if c.shape.weights[k] != 0.0 {
-                col.axpy(
-                    c.shape.weights[k],
-                    &s.bridge_inverse.column(c.shape.dofs[k]),
-                    1.0,
-                );
+            let wk = c.shape.weights[k];
+            if wk != 0.0 {
+                for (ci, ai) in col
+                    .iter_mut()
+                    .zip(column(&s.bridge_inverse, c.shape.dofs[k]))
+                {
+                    *ci += wk * ai;
+                }
             }
         }
-        columns.push(col);
     }
     let mut t = DMatrix::zeros(m, m);
     for (i, ci) in contacts.iter().enumerate() {
@@ -510,18 +581,18 @@ fn solve_bridge(
     let mut w = DMatrix::zeros(m, m);
     let mut ny = DVector::zeros(m);
     for (i, ci) in contacts.iter().enumerate() {
-        ny[i] = ci.shape.dot(y.as_slice());
-        for (j, col) in columns.iter().enumerate() {
-            w[(i, j)] = ci.shape.dot(col.as_slice());
+        ny[i] = ci.shape.dot(y);
+        for j in 0..m {
+            w[(i, j)] = ci.shape.dot(&cols[j * nb..(j + 1) * nb]);
         }
     }
     let lhs = DMatrix::identity(m, m) + &t * w;
     let rhs = &t * ny;
-    // I + T W is well conditioned for physical tyre stiffnesses; fall back to no correction
-    // only if it is exactly singular, which cannot happen for positive-definite blocks.
+    // I + T W is non-singular for positive-definite blocks; an exactly singular one (which
+    // cannot arise from a valid vehicle) would leave the uncorrected solve.
     if let Some(corr) = lhs.lu().solve(&rhs) {
-        for (j, col) in columns.iter().enumerate() {
-            for (zi, ci) in z_b.iter_mut().zip(col.iter()) {
+        for j in 0..m {
+            for (zi, ci) in z_b.iter_mut().zip(&cols[j * nb..(j + 1) * nb]) {
                 *zi -= corr[j] * ci;
             }
         }
@@ -564,9 +635,9 @@ fn initial_state(s: &Solver) -> Result<(State, State)> {
     for (i, f) in loads.vehicle.iter().enumerate() {
         r[nb + i] = *f;
     }
-    for (shape, f) in &loads.bridge {
+    for w in &loads.wheels {
         for q in 0..4 {
-            r[shape.dofs[q]] -= shape.weights[q] * f;
+            r[w.shape.dofs[q]] -= w.shape.weights[q] * w.deck_force_n;
         }
     }
     for w in &s.vehicle.wheels {
@@ -660,27 +731,30 @@ impl Recorder {
         }
     }
 
-    fn record(&mut self, s: &Solver, t: f64, sb: &State, sv: &State) {
-        let xf = s.x_front(t);
-        let speed = s.motion.speed_at(t);
+    fn record(&mut self, s: &Solver, loads: &Loads, sb: &State, sv: &State) {
+        let t = loads.t_s;
+        let speed = loads.speed_mps;
         self.out.t_s.push(t);
-        self.out.x_front_m.push(xf);
+        self.out.x_front_m.push(s.x_front(t));
         self.out.speed_mps.push(speed);
-        for (w, trace) in s.vehicle.wheels.iter().zip(self.out.axles.iter_mut()) {
-            let x = xf - w.offset_m;
-            let shape = s.bridge.beam.shape_at(x);
-            let defl = shape.dot(&sb.u);
-            let defl_rate = shape.dot(&sb.v);
-            let (r, slope) = s.road.height_and_slope(x);
+        for ((w, sample), trace) in s
+            .vehicle
+            .wheels
+            .iter()
+            .zip(&loads.wheels)
+            .zip(self.out.axles.iter_mut())
+        {
+            let defl = sample.shape.dot(&sb.u);
+            let defl_rate = sample.shape.dot(&sb.v);
             let (yu, vu, au) = w
                 .axle_dof
                 .map_or((0.0, 0.0, 0.0), |d| (sv.u[d], sv.v[d], sv.a[d]));
             let force = w.static_load_n
-                + w.tyre_stiffness_npm * (defl + r - yu)
-                + w.tyre_damping_nspm * (defl_rate + slope * speed - vu);
+                + w.tyre_stiffness_npm * (defl + sample.road_m - yu)
+                + w.tyre_damping_nspm * (defl_rate + sample.slope * speed - vu);
             trace.accel_mps2.push(au);
             trace.contact_force_n.push(force);
-            trace.road_m.push(r);
+            trace.road_m.push(sample.road_m);
             trace.bridge_defl_m.push(defl);
         }
         self.out.midspan_disp_m.push(self.midspan.dot(&sb.u));

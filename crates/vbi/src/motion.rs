@@ -99,7 +99,7 @@ pub struct SolverSettings {
     #[serde(default)]
     pub tail_s: f64,
     /// How long the vehicle drives alone before the start to settle into steady state on the
-    /// road; absent: long enough for its slowest mode to decay to 1e-4; 0: start quasi-static.
+    /// road; absent: long enough for its slowest mode to decay to 1e-3; 0: start quasi-static.
     #[serde(default)]
     pub settle_s: Option<f64>,
 }
