@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: formatting, lints, every crate's tests (unit, integration, doc, and the
-# cross-checks against python scipy / cantools / jsonschema / mcap). Fails on the first failure.
+# cross-checks against python scipy / cantools / jsonschema / mcap), then the vcan
+# hardware-in-loop stage. Fails on the first failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,5 +15,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 
 step "cargo test --workspace"
 cargo test --workspace
+
+step "hardware-in-loop over vcan: tests/hil/run.sh"
+tests/hil/run.sh
 
 step "all tests passed"
