@@ -26,6 +26,16 @@ enum Command {
     Modal(cmd::modal::ModalArgs),
     /// Simulate one crossing with the built-in vehicle-bridge interaction model.
     Simulate(cmd::simulate::SimulateArgs),
+    /// Run the acquisition daemon: frames in, iceoryx2 streams and MCAP recordings out.
+    Acquire(cmd::acquire::AcquireArgs),
+    /// Turn a truncated MCAP recording into a valid one.
+    Recover(cmd::recover::RecoverArgs),
+    /// Run the live processor: crossings from the iceoryx2 streams to reports, store, alarms.
+    Process(cmd::process::ProcessArgs),
+    /// Analyse MCAP recordings offline: one report per crossing.
+    Analyze(cmd::analyze::AnalyzeArgs),
+    /// A bridge's crossing history from the results store, with trend and PSD plots.
+    Report(cmd::report::ReportArgs),
     /// Run a simulation study and write its figures and report.
     Study(study::StudyArgs),
 }
@@ -35,6 +45,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modal(args) => cmd::modal::run(&args),
         Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Acquire(args) => cmd::acquire::run(&args),
+        Command::Recover(args) => cmd::recover::run(&args),
+        Command::Process(args) => cmd::process::run(&args),
+        Command::Analyze(args) => cmd::analyze::run(&args),
+        Command::Report(args) => cmd::report::run(&args),
         Command::Study(args) => study::run(&args),
     };
     match result {

@@ -153,3 +153,43 @@ pub struct NodeHealth {
     /// Firmware major, minor, patch.
     pub firmware: [u8; 3],
 }
+
+/// Bytes of JSON one [`CrossingReportJson`] can carry.
+pub const CROSSING_REPORT_JSON_CAPACITY: usize = 8192;
+
+/// `/crossing/report`: one crossing report of `driveby process`, as the same JSON object
+/// `driveby analyze` prints (the report struct has strings and options, so it travels as text).
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("driveby::CrossingReportJson")]
+#[repr(C)]
+pub struct CrossingReportJson {
+    /// When the rear trailer axle left the deck (or the crossing was aborted), ns.
+    pub t_ns: u64,
+    /// Valid bytes of `json`.
+    pub len: u32,
+    /// UTF-8 JSON; bytes past `len` are zero.
+    pub json: [u8; CROSSING_REPORT_JSON_CAPACITY],
+}
+
+impl CrossingReportJson {
+    /// Wraps `json`; `None` when it does not fit.
+    pub fn new(t_ns: u64, json: &str) -> Option<Self> {
+        let bytes = json.as_bytes();
+        if bytes.len() > CROSSING_REPORT_JSON_CAPACITY {
+            return None;
+        }
+        let mut out = Self {
+            t_ns,
+            len: bytes.len() as u32,
+            json: [0; CROSSING_REPORT_JSON_CAPACITY],
+        };
+        out.json[..bytes.len()].copy_from_slice(bytes);
+        Some(out)
+    }
+
+    /// The JSON text, if valid UTF-8.
+    pub fn text(&self) -> Option<&str> {
+        let n = (self.len as usize).min(CROSSING_REPORT_JSON_CAPACITY);
+        std::str::from_utf8(&self.json[..n]).ok()
+    }
+}

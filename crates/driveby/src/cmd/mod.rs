@@ -1,4 +1,10 @@
 //! One module per subcommand.
 
+pub mod acquire;
+pub mod analyze;
 pub mod modal;
+pub mod process;
+pub mod recover;
+pub mod report;
+pub mod sim_out;
 pub mod simulate;

@@ -1,5 +1,6 @@
 //! `driveby simulate`: one crossing from a scenario file and command-line overrides, written
-//! as CSV with a short printed summary.
+//! as CSV or as an MCAP recording (by the extension of --out), or transmitted as CAN frames
+//! (the virtual sensor), with a short printed summary.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -11,6 +12,7 @@ use clap::Args;
 use driveby_vbi::{RoadSurface, Scenario, Scheme, Simulated, VehicleConfig, VehiclePreset};
 
 use crate::bridge_args::BridgeArgs;
+use crate::cmd::sim_out;
 use crate::crossing_csv;
 
 #[derive(Args, Debug)]
@@ -18,9 +20,16 @@ pub struct SimulateArgs {
     /// Scenario file (TOML); the built-in default crossing when absent.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Write the crossing as CSV here.
+    /// Write the crossing here: FILE.csv (columns) or FILE.mcap (the topics of a recording plus
+    /// /sim/truth, frames encoded by the DBC and decoded again).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Transmit the crossing as CAN frames on this interface (e.g. vcan0).
+    #[arg(long)]
+    pub can: Option<String>,
+    /// With --can: send at the real sample rate instead of as fast as possible.
+    #[arg(long, requires = "can")]
+    pub realtime: bool,
     /// Vehicle: sprung, quarter, quarter-pair or truck-trailer.
     #[arg(long)]
     pub vehicle: Option<VehiclePreset>,
@@ -122,13 +131,33 @@ pub fn scenario_from(args: &SimulateArgs) -> Result<(Scenario, Option<String>)> 
     Ok((s, csv))
 }
 
+/// Free vibration recorded after the crossing in MCAP and CAN output (covers the processor's
+/// default 0.2 s window margin with room to spare).
+const STREAM_TAIL_S: f64 = 1.0;
+
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let (scenario, csv) = scenario_from(args)?;
     let started = Instant::now();
     let sim = scenario.simulate(csv.as_deref())?;
     let elapsed_s = started.elapsed().as_secs_f64();
+    // A recording or a transmitted crossing is analysed with margins around the window, so it
+    // runs on a little past the bridge unless --tail-s says otherwise.
+    let mut streamed = scenario.clone();
+    if args.tail_s.is_none() {
+        streamed.solver.tail_s = streamed.solver.tail_s.max(STREAM_TAIL_S);
+    }
     if let Some(path) = &args.out {
-        write_csv(path, &sim)?;
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+        {
+            sim_out::write_mcap(path, &streamed, csv.clone())?;
+        } else {
+            write_csv(path, &sim)?;
+        }
+    }
+    if let Some(iface) = &args.can {
+        sim_out::transmit(iface, &streamed, csv.clone(), args.realtime)?;
     }
     let summary = summarize(&scenario, &sim, elapsed_s, args.out.as_deref());
     if args.json {

@@ -5,6 +5,7 @@
 pub mod acquire;
 pub mod bridges;
 pub mod iceoryx;
+pub mod process;
 pub mod trailer;
 
 use std::path::Path;
@@ -15,6 +16,10 @@ use thiserror::Error;
 pub use acquire::{AcquireConfig, Compression, HealthConfig, RecordConfig, SourceConfig};
 pub use bridges::{BridgeEntry, BridgesConfig, DeckPosition, LatLon};
 pub use iceoryx::{Iceoryx2Config, ServiceConfig};
+pub use process::{
+    AnalysisConfig, BaselineConfig, BufferConfig, DetectorConfig, ProcessConfig, PsdMethod,
+    ReportServiceConfig, StoreConfig,
+};
 pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig};
 
 /// A configuration file that could not be read, parsed or accepted.

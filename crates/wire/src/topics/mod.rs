@@ -64,6 +64,10 @@ pub const SIM_TRUTH: Topic = Topic {
     schema: schemas::SIM_TRUTH,
 };
 
+/// Crossing reports of `driveby process` (iceoryx2 service `driveby/crossing/report`, payload
+/// `ipc::CrossingReportJson`); not recorded by acquisition, so not in [`ALL`].
+pub const CROSSING_REPORT_TOPIC: &str = "/crossing/report";
+
 /// All topics.
 pub const ALL: [Topic; 6] = [
     CAN_FRAMES,

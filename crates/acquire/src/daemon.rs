@@ -1,0 +1,286 @@
+//! The run loop: source → core → sinks, with health reports at a fixed interval of data time,
+//! optional real-time pacing for file and simulator sources, and a stop flag for SIGTERM.
+//! Bad frames and failing sinks are counted and logged; only a failing source ends a run early.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use driveby_wire::can::hex_encode;
+use driveby_wire::ipc::AccelBatch;
+use driveby_wire::topics::{self, CanFrameMsg, GnssFixMsg, SpeedSource, TrailerAccelMsg};
+
+use crate::core::{AcquireCore, Output};
+use crate::error::AcquireError;
+use crate::ipc::IpcPublisher;
+use crate::recorder::Recorder;
+use crate::source::{FrameSource, RxKind, SourceEvent};
+
+/// Hooks for a service manager (sd_notify); the default does nothing.
+pub trait Supervisor {
+    /// Sources and sinks are open.
+    fn ready(&mut self) {}
+    /// Called often from the loop (watchdog pings).
+    fn alive(&mut self) {}
+    /// The run is ending.
+    fn stopping(&mut self) {}
+}
+
+/// No service manager.
+pub struct NoSupervisor;
+impl Supervisor for NoSupervisor {}
+
+/// Where outputs go.
+#[derive(Default)]
+pub struct Sinks {
+    /// MCAP recorder.
+    pub recorder: Option<Recorder>,
+    /// iceoryx2 publishers.
+    pub ipc: Option<IpcPublisher>,
+}
+
+/// Run settings.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Pace a file or simulator source at its recorded rate.
+    pub realtime: bool,
+    /// Health report interval, ns of data time.
+    pub health_interval_ns: u64,
+    /// Set to stop the run (SIGTERM).
+    pub stop: Arc<AtomicBool>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default)]
+pub struct RunSummary {
+    /// Final counters.
+    pub counters: crate::health::Counters,
+    /// Accel batches produced.
+    pub accel_batches: u64,
+    /// GNSS fixes produced.
+    pub gnss_fixes: u64,
+    /// Speed samples produced.
+    pub speed_samples: u64,
+    /// Recording files written.
+    pub files: Vec<std::path::PathBuf>,
+    /// Ended by the stop flag rather than an exhausted source.
+    pub stopped: bool,
+    /// Sink failures (logged, not fatal).
+    pub sink_errors: u64,
+}
+
+struct Loop<'a> {
+    core: &'a mut AcquireCore,
+    sinks: &'a mut Sinks,
+    out: Vec<Output>,
+    summary: RunSummary,
+    last_error_log: Option<Instant>,
+}
+
+impl Loop<'_> {
+    fn sink_error(&mut self, e: &dyn std::fmt::Display) {
+        self.summary.sink_errors += 1;
+        // At most one log line per second: a full disk must not flood the journal.
+        if self
+            .last_error_log
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1))
+        {
+            self.last_error_log = Some(Instant::now());
+            tracing::error!(error = %e, total = self.summary.sink_errors, "sink failed");
+        }
+    }
+
+    fn record<T: serde::Serialize>(&mut self, topic: topics::Topic, t_ns: u64, msg: &T) {
+        if let Some(r) = &mut self.sinks.recorder
+            && let Err(e) = r.write(topic, t_ns, msg)
+        {
+            self.sink_error(&e);
+        }
+    }
+
+    fn drain(&mut self) {
+        let outputs = std::mem::take(&mut self.out);
+        for o in &outputs {
+            self.emit(o);
+        }
+        self.out = outputs;
+        self.out.clear();
+    }
+
+    fn emit(&mut self, o: &Output) {
+        let ipc = match (o, &self.sinks.ipc) {
+            (Output::Accel(b), Some(p)) => p.accel(b).err(),
+            (Output::Gnss(f), Some(p)) => p.gnss(f).err(),
+            (Output::Speed(s), Some(p)) => p.speed(s).err(),
+            _ => None,
+        };
+        if let Some(e) = ipc {
+            self.sink_error(&e);
+        }
+        match o {
+            Output::Accel(b) => {
+                self.summary.accel_batches += 1;
+                if let Some(msg) = accel_msg(b) {
+                    self.record(topics::TRAILER_ACCEL, b.t_ns, &msg);
+                }
+            }
+            Output::Gnss(f) => {
+                self.summary.gnss_fixes += 1;
+                let msg = GnssFixMsg {
+                    t_ns: f.t_ns,
+                    lat_deg: f.lat_deg,
+                    lon_deg: f.lon_deg,
+                    speed_mps: f.speed_mps,
+                    heading_deg: f.heading_deg,
+                    fix: f.fix,
+                };
+                self.record(topics::GNSS_FIX, f.t_ns, &msg);
+            }
+            Output::Speed(s) => {
+                self.summary.speed_samples += 1;
+                let msg = topics::VehicleSpeedMsg {
+                    t_ns: s.t_ns,
+                    speed_mps: s.speed_mps,
+                    source: SpeedSource::Ccvs,
+                };
+                self.record(topics::VEHICLE_SPEED, s.t_ns, &msg);
+            }
+            Output::Gap { node, t_ns, what } => {
+                tracing::warn!(node, t_ns, ?what, "sample counter discontinuity");
+            }
+        }
+    }
+
+    fn health(&mut self) {
+        if let Some(p) = &self.sinks.ipc {
+            self.core.counters_mut().ipc_overruns = p.overruns();
+        }
+        let report = self.core.health();
+        let m = &report.msg;
+        tracing::info!(
+            frames = m.frames,
+            unknown_ids = m.unknown_ids,
+            bad_lengths = m.bad_lengths,
+            error_frames = m.error_frames,
+            bus_off = m.bus_off,
+            counter_gaps = m.counter_gaps,
+            ipc_overruns = m.ipc_overruns,
+            silent_nodes = m.nodes.iter().filter(|n| n.silent).count(),
+            "health"
+        );
+        for n in m.nodes.iter().filter(|n| n.silent) {
+            tracing::warn!(node = n.node, axle = ?n.axle, "node is silent");
+        }
+        if let Some(p) = &self.sinks.ipc {
+            let errors: Vec<_> = report
+                .nodes
+                .iter()
+                .filter_map(|h| p.health(h).err())
+                .collect();
+            for e in errors {
+                self.sink_error(&e);
+            }
+        }
+        self.record(topics::ACQUIRE_HEALTH, m.t_ns, &report.msg);
+    }
+}
+
+/// The `/trailer/accel` message of a batch; `None` for a node trailer.toml does not place.
+pub fn accel_msg(b: &AccelBatch) -> Option<TrailerAccelMsg> {
+    Some(TrailerAccelMsg {
+        t_ns: b.t_ns,
+        axle: b.axle()?,
+        node: b.node,
+        seq: b.first_seq,
+        rate_hz: b.rate_hz,
+        samples_mps2: b.samples().to_vec(),
+    })
+}
+
+/// Runs until the source is exhausted or `opts.stop` is set; finishes the recorder either way.
+pub fn run(
+    source: &mut dyn FrameSource,
+    core: &mut AcquireCore,
+    sinks: &mut Sinks,
+    opts: &RunOptions,
+    supervisor: &mut dyn Supervisor,
+) -> Result<RunSummary, AcquireError> {
+    let mut lp = Loop {
+        core,
+        sinks,
+        out: Vec::with_capacity(16),
+        summary: RunSummary::default(),
+        last_error_log: None,
+    };
+    supervisor.ready();
+    let pace = opts.realtime && !source.is_live();
+    let mut pace_origin: Option<(u64, Instant)> = None;
+    let mut next_health: Option<u64> = None;
+    let mut n: u64 = 0;
+    let result = loop {
+        if opts.stop.load(Ordering::Relaxed) {
+            lp.summary.stopped = true;
+            break Ok(());
+        }
+        let event = match source.next_event() {
+            Ok(Some(e)) => e,
+            Ok(None) => break Ok(()),
+            Err(e) => break Err(AcquireError::from(e)),
+        };
+        n += 1;
+        match event {
+            SourceEvent::Frame(rx) => {
+                if pace {
+                    let (t0, w0) = *pace_origin.get_or_insert((rx.t_ns, Instant::now()));
+                    let due = w0 + Duration::from_nanos(rx.t_ns.saturating_sub(t0));
+                    if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(wait.min(Duration::from_millis(200)));
+                    }
+                }
+                if let (RxKind::Data(f), Some(r)) = (&rx.kind, &mut lp.sinks.recorder) {
+                    let msg = CanFrameMsg {
+                        t_ns: rx.t_ns,
+                        iface: source.iface().to_owned(),
+                        id: f.id,
+                        extended: f.extended,
+                        fd: f.fd,
+                        data_hex: hex_encode(f.data()),
+                    };
+                    if let Err(e) = r.write(topics::CAN_FRAMES, rx.t_ns, &msg) {
+                        lp.sink_error(&e);
+                    }
+                }
+                lp.core.push(&rx, &mut lp.out);
+                lp.drain();
+            }
+            SourceEvent::Truth(t) => lp.record(topics::SIM_TRUTH, t.t_ns, &t),
+            SourceEvent::Malformed { reason } => {
+                lp.core.counters_mut().malformed += 1;
+                tracing::warn!(%reason, "malformed record skipped");
+            }
+            SourceEvent::Idle { now_ns } => lp.core.tick(now_ns),
+        }
+        let now = lp.core.now_ns();
+        let due = *next_health.get_or_insert(now + opts.health_interval_ns);
+        if now >= due {
+            lp.health();
+            next_health = Some(now + opts.health_interval_ns);
+        }
+        supervisor.alive();
+        if n.is_multiple_of(64)
+            && let Some(r) = &mut lp.sinks.recorder
+            && let Err(e) = r.tick()
+        {
+            lp.sink_error(&e);
+        }
+    };
+    supervisor.stopping();
+    lp.core.flush(&mut lp.out);
+    lp.drain();
+    lp.health();
+    lp.summary.counters = *lp.core.counters();
+    if let Some(r) = lp.sinks.recorder.take() {
+        lp.summary.files = r.finish()?;
+    }
+    result.map(|()| lp.summary)
+}

@@ -1,0 +1,173 @@
+//! iceoryx2 sinks: one publish-subscribe service per stream (accel batches, GNSS fixes, speed
+//! samples, node health), each paired with an event service that is notified after every
+//! publish, so subscribers sleep on a WaitSet instead of polling.
+//!
+//! Services are created with safe overflow off and the publisher discards a sample for a
+//! subscriber whose buffer is full (counted as an IPC overrun) rather than block the daemon or
+//! silently overwrite older samples. Subscribers should size their buffer with
+//! [`ServiceConfig::subscriber_max_buffer_size`]. iceoryx2 ports are not `Send`: create the
+//! publisher in the thread that uses it.
+
+use std::fmt::Debug;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
+use driveby_wire::ipc::{AccelBatch, GnssFix, NodeHealth, SpeedSample};
+use iceoryx2::port::BackpressureAction;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::error::IpcError;
+
+fn ipc_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
+    IpcError {
+        what,
+        name: name.to_owned(),
+        reason: format!("{e:?}"),
+    }
+}
+
+/// Opens (or creates) the publish-subscribe service of `cfg` for payload `T`.
+pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    cfg: &ServiceConfig,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
+    let name = ServiceName::new(&cfg.service).map_err(|e| ipc_err("service", &cfg.service, e))?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
+        .history_size(cfg.history_size)
+        .max_subscribers(cfg.max_subscribers)
+        .max_publishers(cfg.max_publishers)
+        .open_or_create()
+        .map_err(|e| ipc_err("service", &cfg.service, e))
+}
+
+/// Opens (or creates) the event service paired with `cfg`.
+pub fn open_event(
+    node: &Node<ipc::Service>,
+    cfg: &ServiceConfig,
+) -> Result<event::PortFactory<ipc::Service>, IpcError> {
+    let name = ServiceName::new(&cfg.event).map_err(|e| ipc_err("event service", &cfg.event, e))?;
+    node.service_builder(&name)
+        .event()
+        .max_listeners(cfg.max_subscribers)
+        .max_notifiers(cfg.max_publishers)
+        .open_or_create()
+        .map_err(|e| ipc_err("event service", &cfg.event, e))
+}
+
+/// Creates an iceoryx2 node that leaves signal handling to the daemon.
+pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    let node_name = NodeName::new(name).map_err(|e| ipc_err("node", name, e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_err("node", name, e))
+}
+
+struct Stream<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    name: String,
+    _service: publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    _event: event::PortFactory<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
+    fn open(
+        node: &Node<ipc::Service>,
+        cfg: &ServiceConfig,
+        overruns: &Arc<AtomicU64>,
+    ) -> Result<Self, IpcError> {
+        let service = open_pubsub::<T>(node, cfg)?;
+        let counter = overruns.clone();
+        let publisher = service
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .set_backpressure_handler(move |_info: &iceoryx2::port::BackpressureInfo| {
+                counter.fetch_add(1, Ordering::Relaxed);
+                BackpressureAction::DiscardData
+            })
+            .create()
+            .map_err(|e| ipc_err("publisher", &cfg.service, e))?;
+        let event = open_event(node, cfg)?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| ipc_err("notifier", &cfg.event, e))?;
+        Ok(Self {
+            publisher,
+            notifier,
+            name: cfg.service.clone(),
+            _service: service,
+            _event: event,
+        })
+    }
+
+    fn send(&self, value: T) -> Result<(), IpcError> {
+        self.publisher
+            .send_copy(value)
+            .map_err(|e| ipc_err("publish on", &self.name, e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| ipc_err("notify on", &self.name, e))?;
+        Ok(())
+    }
+}
+
+/// The daemon's publishers.
+pub struct IpcPublisher {
+    _node: Node<ipc::Service>,
+    accel: Stream<AccelBatch>,
+    gnss: Stream<GnssFix>,
+    speed: Stream<SpeedSample>,
+    health: Stream<NodeHealth>,
+    overruns: Arc<AtomicU64>,
+}
+
+impl IpcPublisher {
+    /// Opens every service of `cfg`.
+    pub fn open(cfg: &Iceoryx2Config) -> Result<Self, IpcError> {
+        let node = create_node(&cfg.node_name)?;
+        let overruns = Arc::new(AtomicU64::new(0));
+        Ok(Self {
+            accel: Stream::open(&node, &cfg.accel, &overruns)?,
+            gnss: Stream::open(&node, &cfg.gnss, &overruns)?,
+            speed: Stream::open(&node, &cfg.speed, &overruns)?,
+            health: Stream::open(&node, &cfg.health, &overruns)?,
+            _node: node,
+            overruns,
+        })
+    }
+
+    /// Publishes an accel batch.
+    pub fn accel(&self, b: &AccelBatch) -> Result<(), IpcError> {
+        self.accel.send(*b)
+    }
+
+    /// Publishes a GNSS fix.
+    pub fn gnss(&self, f: &GnssFix) -> Result<(), IpcError> {
+        self.gnss.send(*f)
+    }
+
+    /// Publishes a speed sample.
+    pub fn speed(&self, s: &SpeedSample) -> Result<(), IpcError> {
+        self.speed.send(*s)
+    }
+
+    /// Publishes a node health record.
+    pub fn health(&self, h: &NodeHealth) -> Result<(), IpcError> {
+        self.health.send(*h)
+    }
+
+    /// Samples dropped so far because a subscriber's buffer was full.
+    pub fn overruns(&self) -> u64 {
+        self.overruns.load(Ordering::Relaxed)
+    }
+}

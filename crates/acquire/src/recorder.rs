@@ -1,0 +1,310 @@
+//! MCAP recorder: raw frames and decoded topics as `json` messages with `jsonschema` schemas,
+//! compressed chunks, rotation by size and age, and a periodic flush that closes the open chunk
+//! so that a recorder killed without warning leaves every earlier chunk readable.
+
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::time::{Duration, Instant, SystemTime};
+
+use driveby_wire::config::{Compression, RecordConfig};
+use driveby_wire::topics::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, Topic};
+use mcap::records::{MessageHeader, Metadata};
+use serde::Serialize;
+
+use crate::error::RecordError;
+use crate::utc::utc_stamp;
+
+/// Recorder settings in plain units (acquire.toml's `[record]` converts into this).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecorderOptions {
+    /// Start a new file once the current one reaches this many bytes.
+    pub rotate_size_bytes: u64,
+    /// Start a new file after this long; `None` never.
+    pub rotate_interval: Option<Duration>,
+    /// Uncompressed chunk size, bytes.
+    pub chunk_size_bytes: u64,
+    /// Close the open chunk and write it out at least this often.
+    pub flush_interval: Duration,
+    /// Chunk compression.
+    pub compression: Compression,
+}
+
+impl From<&RecordConfig> for RecorderOptions {
+    fn from(c: &RecordConfig) -> Self {
+        Self {
+            rotate_size_bytes: c.rotate_size_mib.saturating_mul(1 << 20),
+            rotate_interval: (c.rotate_interval_s > 0)
+                .then(|| Duration::from_secs(c.rotate_interval_s)),
+            chunk_size_bytes: c.chunk_size_kib.saturating_mul(1024),
+            flush_interval: Duration::from_secs_f64(c.flush_interval_s),
+            compression: c.compression,
+        }
+    }
+}
+
+/// Counts the bytes that reach the file (its size, since the writer only seeks back to patch).
+struct Counting {
+    inner: BufWriter<File>,
+    pos: u64,
+    size: Rc<Cell<u64>>,
+}
+
+impl Write for Counting {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos += n as u64;
+        self.size.set(self.size.get().max(self.pos));
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for Counting {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        Ok(self.pos)
+    }
+}
+
+struct OpenFile {
+    writer: mcap::Writer<Counting>,
+    path: PathBuf,
+    channels: [Option<u16>; topics::ALL.len()],
+    sequence: u32,
+    size: Rc<Cell<u64>>,
+    opened: Instant,
+    last_flush: Instant,
+}
+
+enum Target {
+    /// Rotating files `PREFIX-UTC-NNN.mcap` in a folder.
+    Dir { dir: PathBuf, prefix: String },
+    /// Exactly one file, never rotated.
+    File(PathBuf),
+}
+
+/// The recorder.
+pub struct Recorder {
+    target: Target,
+    opts: RecorderOptions,
+    open: Option<OpenFile>,
+    files: Vec<PathBuf>,
+    source: String,
+    buf: Vec<u8>,
+}
+
+impl Recorder {
+    /// Records into rotating files in `dir` (created if missing).
+    pub fn in_dir(dir: &Path, opts: RecorderOptions, source: &str) -> Result<Self, RecordError> {
+        std::fs::create_dir_all(dir).map_err(|e| RecordError::Create {
+            path: dir.to_owned(),
+            source: e,
+        })?;
+        Ok(Self::new(
+            Target::Dir {
+                dir: dir.to_owned(),
+                prefix: "driveby".to_owned(),
+            },
+            opts,
+            source,
+        ))
+    }
+
+    /// Records into exactly `path`, with no rotation.
+    pub fn single_file(path: &Path, opts: RecorderOptions, source: &str) -> Self {
+        Self::new(Target::File(path.to_owned()), opts, source)
+    }
+
+    fn new(target: Target, opts: RecorderOptions, source: &str) -> Self {
+        Self {
+            target,
+            opts,
+            open: None,
+            files: Vec::new(),
+            source: source.to_owned(),
+            buf: Vec::with_capacity(1024),
+        }
+    }
+
+    /// Files written so far (the open one last).
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    fn open_next(&mut self) -> Result<&mut OpenFile, RecordError> {
+        let path = match &self.target {
+            Target::File(p) => p.clone(),
+            Target::Dir { dir, prefix } => {
+                let stamp = utc_stamp(SystemTime::now());
+                dir.join(format!("{prefix}-{stamp}-{:03}.mcap", self.files.len()))
+            }
+        };
+        let create_err = |source| RecordError::Create {
+            path: path.clone(),
+            source,
+        };
+        let file = File::create(&path).map_err(create_err)?;
+        let size = Rc::new(Cell::new(0));
+        let sink = Counting {
+            inner: BufWriter::with_capacity(256 * 1024, file),
+            pos: 0,
+            size: size.clone(),
+        };
+        let compression = match self.opts.compression {
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+            Compression::Lz4 => Some(mcap::Compression::Lz4),
+            Compression::None => None,
+        };
+        let write_err = |source| RecordError::Write {
+            path: path.clone(),
+            source,
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(self.opts.chunk_size_bytes))
+            .profile("driveby")
+            .create(sink)
+            .map_err(write_err)?;
+        let metadata = BTreeMap::from([
+            ("started_utc".to_owned(), utc_stamp(SystemTime::now())),
+            ("source".to_owned(), self.source.clone()),
+            ("file_index".to_owned(), self.files.len().to_string()),
+        ]);
+        writer
+            .write_metadata(&Metadata {
+                name: "driveby.recording".to_owned(),
+                metadata,
+            })
+            .map_err(write_err)?;
+        tracing::info!(path = %path.display(), "recording to a new file");
+        self.files.push(path.clone());
+        let now = Instant::now();
+        Ok(self.open.insert(OpenFile {
+            writer,
+            path,
+            channels: [None; topics::ALL.len()],
+            sequence: 0,
+            size,
+            opened: now,
+            last_flush: now,
+        }))
+    }
+
+    fn due_rotation(&self) -> bool {
+        let (Some(f), Target::Dir { .. }) = (&self.open, &self.target) else {
+            return false;
+        };
+        f.size.get() >= self.opts.rotate_size_bytes
+            || self
+                .opts
+                .rotate_interval
+                .is_some_and(|i| f.opened.elapsed() >= i)
+    }
+
+    /// Writes one message serialised as JSON; `t_ns` becomes its log and publish time.
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: Topic,
+        t_ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        let r = serde_json::to_writer(&mut buf, msg)
+            .map_err(|source| RecordError::Json {
+                topic: topic.name,
+                source,
+            })
+            .and_then(|()| self.write_raw(topic, t_ns, &buf));
+        self.buf = buf;
+        r
+    }
+
+    /// Writes one already serialised message.
+    pub fn write_raw(&mut self, topic: Topic, t_ns: u64, json: &[u8]) -> Result<(), RecordError> {
+        if self.due_rotation() {
+            self.close()?;
+        }
+        let f = match self.open.take() {
+            Some(f) => self.open.insert(f),
+            None => self.open_next()?,
+        };
+        let slot = topics::ALL
+            .iter()
+            .position(|t| t.name == topic.name)
+            .unwrap_or(0);
+        let write_err = |source| RecordError::Write {
+            path: f.path.clone(),
+            source,
+        };
+        let channel_id = match f.channels[slot] {
+            Some(id) => id,
+            None => {
+                let schema = f
+                    .writer
+                    .add_schema(topic.schema_name, SCHEMA_ENCODING, topic.schema.as_bytes())
+                    .map_err(write_err)?;
+                let id = f
+                    .writer
+                    .add_channel(schema, topic.name, MESSAGE_ENCODING, &BTreeMap::new())
+                    .map_err(write_err)?;
+                f.channels[slot] = Some(id);
+                id
+            }
+        };
+        f.sequence = f.sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id,
+            sequence: f.sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        f.writer
+            .write_to_known_channel(&header, json)
+            .map_err(write_err)
+    }
+
+    /// Periodic work: flush the open chunk when due, rotate by age. Call often.
+    pub fn tick(&mut self) -> Result<(), RecordError> {
+        if self.due_rotation() {
+            return self.close();
+        }
+        if let Some(f) = &mut self.open
+            && f.last_flush.elapsed() >= self.opts.flush_interval
+        {
+            f.last_flush = Instant::now();
+            let path = f.path.clone();
+            f.writer
+                .flush()
+                .map_err(|source| RecordError::Write { path, source })?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the open file (summary, footer); the next message opens a new one.
+    pub fn close(&mut self) -> Result<(), RecordError> {
+        let Some(mut f) = self.open.take() else {
+            return Ok(());
+        };
+        let write_err = |source| RecordError::Write {
+            path: f.path.clone(),
+            source,
+        };
+        f.writer.finish().map_err(write_err)?;
+        let mut sink = f.writer.into_inner();
+        sink.flush().map_err(|e| write_err(e.into()))?;
+        Ok(())
+    }
+
+    /// Finishes the recording and returns the files written.
+    pub fn finish(mut self) -> Result<Vec<PathBuf>, RecordError> {
+        self.close()?;
+        Ok(std::mem::take(&mut self.files))
+    }
+}

@@ -1,0 +1,109 @@
+//! Helpers shared by the integration tests: the shipped codec, a short simulated crossing, and
+//! a run of the whole pipeline into a recorder.
+
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use driveby_acquire::core::{AcquireCore, CoreConfig};
+use driveby_acquire::daemon::{NoSupervisor, RunOptions, RunSummary, Sinks, run};
+use driveby_acquire::recorder::{Recorder, RecorderOptions};
+use driveby_acquire::source::FrameSource;
+use driveby_acquire::source::sim::{SimCrossing, SimSettings, SimSource};
+use driveby_vbi::Scenario;
+use driveby_wire::can::TypedCodec;
+use driveby_wire::config::{BridgesConfig, Compression, TrailerConfig};
+
+/// Start of simulated time in the tests: 2024-01-01T00:00:00Z.
+pub const T0_NS: u64 = 1_704_067_200_000_000_000;
+
+pub fn codec() -> TypedCodec {
+    static CODEC: std::sync::OnceLock<TypedCodec> = std::sync::OnceLock::new();
+    CODEC
+        .get_or_init(|| TypedCodec::from_dbc_str(driveby_wire::DRIVEBY_DBC).expect("shipped DBC"))
+        .clone()
+}
+
+/// The default crossing with a 10 m approach (about 2 s), so debug-build tests stay quick.
+pub fn short_scenario(seed: u64) -> Scenario {
+    let mut s = Scenario::default_crossing().expect("default scenario");
+    s.road.approach_m = 10.0;
+    s.seed = seed;
+    s
+}
+
+pub fn sim_settings(gap_s: f64) -> SimSettings {
+    SimSettings {
+        codec: codec(),
+        trailer: TrailerConfig::default(),
+        bridge: BridgesConfig::default().bridges[0].clone(),
+        start_t_ns: T0_NS,
+        gap_s,
+        latency_ns: CoreConfig::default().clock.latency_ns,
+        counter_start: 65_000,
+    }
+}
+
+pub fn sim_source(seeds: &[u64], gap_s: f64) -> SimSource {
+    let crossings = seeds
+        .iter()
+        .map(|&s| SimCrossing {
+            scenario: short_scenario(s),
+            road_csv: None,
+        })
+        .collect();
+    SimSource::new(crossings, sim_settings(gap_s)).expect("sim source")
+}
+
+pub fn recorder_options() -> RecorderOptions {
+    RecorderOptions {
+        rotate_size_bytes: 512 << 20,
+        rotate_interval: None,
+        chunk_size_bytes: 64 * 1024,
+        flush_interval: std::time::Duration::from_millis(200),
+        compression: Compression::Zstd,
+    }
+}
+
+pub fn core() -> AcquireCore {
+    AcquireCore::new(codec(), &TrailerConfig::default(), CoreConfig::default())
+}
+
+/// Runs `source` through the pipeline into one recording file at `path`.
+pub fn record(source: &mut dyn FrameSource, path: &Path) -> RunSummary {
+    let mut core = core();
+    let mut sinks = Sinks {
+        recorder: Some(Recorder::single_file(path, recorder_options(), "test")),
+        ipc: None,
+    };
+    let opts = RunOptions {
+        realtime: false,
+        health_interval_ns: 1_000_000_000,
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    run(source, &mut core, &mut sinks, &opts, &mut NoSupervisor).expect("run")
+}
+
+/// A fresh scratch folder under the target's temp dir.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("driveby-acquire-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+/// Messages per topic of an MCAP file read with the mcap crate (tolerating a missing end).
+pub fn topic_counts(path: &Path) -> std::collections::BTreeMap<String, usize> {
+    let bytes = std::fs::read(path).expect("read recording");
+    let mut counts = std::collections::BTreeMap::new();
+    let stream =
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .expect("mcap stream");
+    for m in stream {
+        let Ok(m) = m else { break };
+        *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
+    }
+    counts
+}

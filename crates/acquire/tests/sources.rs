@@ -1,0 +1,170 @@
+//! Sources on a host without CAN: the simulator (frames through the DBC encoder, GNSS along
+//! the route over the demo bridge, truth), a candump -L log (with a malformed line), an MCAP
+//! recording replayed into the same outputs, and SocketCAN failing with a clear error.
+
+mod common;
+
+use std::io::Write;
+
+use driveby_acquire::source::candump::CandumpSource;
+use driveby_acquire::source::mcap_replay::McapSource;
+use driveby_acquire::source::socket::SocketCanSource;
+use driveby_acquire::source::{FrameSource, RxKind, SourceEvent};
+use driveby_wire::config::BridgesConfig;
+
+#[test]
+fn simulator_emits_decodable_frames_along_the_route() {
+    let mut src = common::sim_source(&[1], 0.0);
+    let codec = common::codec();
+    let bridge = BridgesConfig::default().bridges[0].clone();
+    let (mut accel, mut gnss, mut truths, mut status, mut last_t) = (0, 0, 0, 0, 0);
+    let mut along = Vec::new();
+    while let Some(ev) = src.next_event().expect("sim runs") {
+        match ev {
+            SourceEvent::Frame(rx) => {
+                assert!(rx.t_ns >= last_t, "frames in time order");
+                last_t = rx.t_ns;
+                let RxKind::Data(f) = rx.kind else {
+                    panic!("sim sends data frames")
+                };
+                match codec.decode(f.id, f.extended, f.data()).expect("decodes") {
+                    Some(driveby_wire::can::Record::Accel(_)) => accel += 1,
+                    Some(driveby_wire::can::Record::GnssPosition(p)) => {
+                        gnss += 1;
+                        let lat_lon = driveby_wire::config::LatLon {
+                            lat_deg: p.lat_deg,
+                            lon_deg: p.lon_deg,
+                        };
+                        along.push(bridge.position(lat_lon).along_m);
+                    }
+                    Some(driveby_wire::can::Record::NodeStatus(_)) => status += 1,
+                    _ => {}
+                }
+            }
+            SourceEvent::Truth(t) => {
+                truths += 1;
+                assert_eq!(t.bridge, "demo-15m");
+                assert_eq!(t.vehicle, "truck-trailer");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+    let duration_s = (last_t - common::T0_NS) as f64 / 1e9;
+    println!("sim: {duration_s:.2} s, {accel} accel frames, {gnss} fixes, {status} status");
+    assert_eq!(truths, 1);
+    let per_node_hz = accel as f64 / 2.0 / duration_s;
+    assert!(
+        (per_node_hz - 333.3).abs() < 5.0,
+        "{per_node_hz} frames/s per node"
+    );
+    assert!((gnss as f64 / duration_s - 10.0).abs() < 1.0);
+    // The antenna starts before the deck and ends past it, moving forward.
+    assert!(along[0] < 0.0 && *along.last().expect("fixes") > 15.0);
+    assert!(along.windows(2).all(|w| w[1] > w[0]));
+}
+
+fn write_candump(path: &std::path::Path) {
+    let mut f = std::fs::File::create(path).expect("create log");
+    let lines = [
+        "(1700000000.000150) can0 110#0000E803D007B80B",
+        "(1700000000.003150) can0 110#0300E803D007B80B",
+        "this line is not candump",
+        "(1700000000.003200) can0 555#DEADBEEF",
+        "(1700000000.003300) can0 110#0600E803",
+        "(1700000000.006150) can0 110#0600E803D007B80B",
+        "(1700000000.006200) can0 18FEF100#FF0014FFFFFFFFFF",
+        "(1700000000.007000) can0 20000040#0000000000000000",
+    ];
+    for l in lines {
+        writeln!(f, "{l}").expect("write log");
+    }
+}
+
+#[test]
+fn candump_log_replays_and_survives_bad_lines() {
+    let dir = common::scratch("candump");
+    let log = dir.join("bus.log");
+    write_candump(&log);
+    let mut src = CandumpSource::open(&log).expect("opens");
+    let (mut frames, mut malformed) = (0, 0);
+    let mut core = common::core();
+    let mut out = Vec::new();
+    while let Some(ev) = src.next_event().expect("reads") {
+        match ev {
+            SourceEvent::Frame(rx) => {
+                frames += 1;
+                core.push(&rx, &mut out);
+            }
+            SourceEvent::Malformed { reason } => {
+                malformed += 1;
+                assert!(reason.contains("bus.log line 3"), "{reason}");
+            }
+            _ => {}
+        }
+    }
+    core.flush(&mut out);
+    assert_eq!(src.iface(), "can0");
+    assert_eq!((frames, malformed), (7, 1));
+    let c = core.counters();
+    assert_eq!(
+        (c.unknown_ids, c.bad_lengths, c.error_frames, c.bus_off),
+        (1, 1, 1, 1)
+    );
+    let speeds: Vec<f64> = out
+        .iter()
+        .filter_map(|o| match o {
+            driveby_acquire::core::Output::Speed(s) => Some(s.speed_mps),
+            _ => None,
+        })
+        .collect();
+    // 0x1400 / 256 km/h = 20 km/h.
+    assert_eq!(speeds.len(), 1);
+    assert!((speeds[0] - 20.0 / 3.6).abs() < 1e-9);
+    let missing = std::path::Path::new("/nonexistent/bus.log");
+    let err = CandumpSource::open(missing)
+        .err()
+        .expect("fails")
+        .to_string();
+    assert!(
+        err.contains("candump log") && err.contains("/nonexistent/bus.log"),
+        "{err}"
+    );
+}
+
+#[test]
+fn mcap_recording_replays_to_the_same_outputs() {
+    let dir = common::scratch("replay");
+    let path = dir.join("sim.mcap");
+    let live = common::record(&mut common::sim_source(&[2], 0.0), &path);
+    let mut replay_src = McapSource::open(&path).expect("opens");
+    assert_eq!(replay_src.iface(), "mcap");
+    let replayed = common::record(&mut replay_src, &dir.join("replayed.mcap"));
+    assert_eq!(replay_src.iface(), "sim");
+    assert_eq!(live.counters.frames, replayed.counters.frames);
+    assert_eq!(live.accel_batches, replayed.accel_batches);
+    assert_eq!(live.gnss_fixes, replayed.gnss_fixes);
+    let a = common::topic_counts(&path);
+    let b = common::topic_counts(&dir.join("replayed.mcap"));
+    assert_eq!(a, b, "replay reproduces every topic, /sim/truth included");
+    let not_mcap = dir.join("not.mcap");
+    std::fs::write(&not_mcap, b"hello").expect("write");
+    let err = McapSource::open(&not_mcap)
+        .err()
+        .expect("fails")
+        .to_string();
+    assert!(
+        err.contains("not.mcap") && err.contains("not an MCAP file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn socketcan_reports_a_missing_can_stack_or_interface_clearly() {
+    let err = SocketCanSource::open("vcan0")
+        .err()
+        .expect("no vcan0 here")
+        .to_string();
+    println!("{err}");
+    assert!(err.contains("vcan0"));
+    assert!(err.contains("no SocketCAN support") || err.contains("cannot open CAN interface"));
+}

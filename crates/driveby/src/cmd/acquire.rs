@@ -1,0 +1,250 @@
+//! `driveby acquire`: the acquisition daemon. Reads frames from SocketCAN, a candump log, an
+//! MCAP recording or the built-in simulator; decodes, time-stamps and publishes them over
+//! iceoryx2; records raw and decoded topics to rotating MCAP files. Exits 0 when a file or
+//! simulator source is exhausted or on SIGTERM/SIGINT (recording finished either way).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use driveby_acquire::core::{AcquireCore, CoreConfig};
+use driveby_acquire::daemon::{RunOptions, Sinks, run as run_loop};
+use driveby_acquire::ipc::IpcPublisher;
+use driveby_acquire::recorder::{Recorder, RecorderOptions};
+use driveby_acquire::service::SdNotify;
+use driveby_acquire::source::candump::CandumpSource;
+use driveby_acquire::source::mcap_replay::McapSource;
+use driveby_acquire::source::sim::{SimSettings, SimSource};
+use driveby_acquire::source::socket::SocketCanSource;
+use driveby_acquire::source::{FrameSource, now_ns, sim_route};
+use driveby_wire::can::TypedCodec;
+use driveby_wire::config::{
+    AcquireConfig, BridgesConfig, Iceoryx2Config, SourceConfig, TrailerConfig,
+};
+
+#[derive(Args, Debug)]
+pub struct AcquireArgs {
+    /// Frame source: can:IFACE, candump:FILE, mcap:FILE or sim:SCENARIO (default, route, or a
+    /// scenario/route TOML); replaces acquire.toml's [source].
+    #[arg(long)]
+    pub source: Option<SourceConfig>,
+    /// Record MCAP files into this folder (overrides acquire.toml's record.dir and enables it).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// acquire.toml; without it the built-in DBC, trailer and iceoryx2 defaults are used and
+    /// nothing is recorded unless --record is given.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// bridges.toml for the simulator's route [default: beside --config, else built in].
+    #[arg(long)]
+    pub bridges: Option<PathBuf>,
+    /// Replay files and the simulator at their recorded rate.
+    #[arg(long, conflicts_with = "fast")]
+    pub realtime: bool,
+    /// Replay files and the simulator as fast as possible (the default).
+    #[arg(long)]
+    pub fast: bool,
+    /// Do not publish over iceoryx2.
+    #[arg(long)]
+    pub no_ipc: bool,
+    /// Log format: auto (journald under systemd, text on a terminal, else JSON), text, json,
+    /// journald (falls back to JSON on stdout without a journald socket).
+    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
+    pub log: LogFormat,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    Auto,
+    Text,
+    Json,
+    Journald,
+}
+
+/// Installs the tracing subscriber; `RUST_LOG` filters (default `info`).
+pub fn init_logging(format: LogFormat) {
+    use std::io::IsTerminal;
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::{EnvFilter, fmt};
+
+    let filter = || EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let format = match format {
+        LogFormat::Auto if std::env::var_os("JOURNAL_STREAM").is_some() => LogFormat::Journald,
+        LogFormat::Auto if std::io::stderr().is_terminal() => LogFormat::Text,
+        LogFormat::Auto => LogFormat::Json,
+        f => f,
+    };
+    let registry = tracing_subscriber::registry().with(filter());
+    let result = match format {
+        LogFormat::Journald => match tracing_journald::layer() {
+            Ok(layer) => registry.with(layer).try_init(),
+            Err(e) => {
+                let r = registry
+                    .with(fmt::layer().json().with_writer(std::io::stdout))
+                    .try_init();
+                tracing::warn!(error = %e, "no journald socket; logging JSON to stdout");
+                r
+            }
+        },
+        LogFormat::Json => registry
+            .with(fmt::layer().json().with_writer(std::io::stdout))
+            .try_init(),
+        _ => registry
+            .with(fmt::layer().with_writer(std::io::stderr))
+            .try_init(),
+    };
+    // A subscriber already installed (tests) is fine.
+    drop(result);
+}
+
+/// Everything the daemon needs, from acquire.toml or built-in defaults.
+pub struct Loaded {
+    pub config: AcquireConfig,
+    pub codec: TypedCodec,
+    pub trailer: TrailerConfig,
+    pub iceoryx2: Iceoryx2Config,
+    pub bridges: BridgesConfig,
+}
+
+/// Loads the configuration files, naming the one at fault.
+pub fn load(config: Option<&Path>, bridges: Option<&Path>) -> Result<Loaded> {
+    let Some(path) = config else {
+        let mut config = AcquireConfig::default();
+        config.record.enabled = false;
+        let bridges = match bridges {
+            Some(p) => BridgesConfig::from_file(p)?,
+            None => BridgesConfig::default(),
+        };
+        return Ok(Loaded {
+            config,
+            codec: TypedCodec::from_dbc_str(driveby_wire::DRIVEBY_DBC)
+                .context("the built-in DBC")?,
+            trailer: TrailerConfig::default(),
+            iceoryx2: Iceoryx2Config::default(),
+            bridges,
+        });
+    };
+    let config = AcquireConfig::from_file(path)?;
+    let codec = TypedCodec::from_file(&config.dbc)?;
+    let trailer = TrailerConfig::from_file(&config.trailer)?;
+    let iceoryx2 = Iceoryx2Config::from_file(&config.iceoryx2)?;
+    let beside = path.parent().unwrap_or(Path::new(".")).join("bridges.toml");
+    let bridges = match bridges {
+        Some(p) => BridgesConfig::from_file(p)?,
+        None if beside.exists() => BridgesConfig::from_file(&beside)?,
+        None => BridgesConfig::default(),
+    };
+    Ok(Loaded {
+        config,
+        codec,
+        trailer,
+        iceoryx2,
+        bridges,
+    })
+}
+
+/// Simulator settings for the trailer and the first bridge; time starts now.
+pub fn sim_settings(loaded: &Loaded, gap_s: f64) -> Result<SimSettings> {
+    let Some(bridge) = loaded.bridges.bridges.first() else {
+        bail!("bridges.toml lists no bridge for the simulated route");
+    };
+    Ok(SimSettings {
+        codec: loaded.codec.clone(),
+        trailer: loaded.trailer.clone(),
+        bridge: bridge.clone(),
+        start_t_ns: now_ns(),
+        gap_s,
+        latency_ns: CoreConfig::default().clock.latency_ns,
+        counter_start: 0,
+    })
+}
+
+/// Opens the configured source; `realtime` is the source's pacing.
+fn open_source(loaded: &Loaded) -> Result<(Box<dyn FrameSource>, bool)> {
+    Ok(match &loaded.config.source {
+        SourceConfig::Can { interface } => (Box::new(SocketCanSource::open(interface)?), false),
+        SourceConfig::Candump { path } => (Box::new(CandumpSource::open(path)?), false),
+        SourceConfig::Mcap { path, realtime } => (Box::new(McapSource::open(path)?), *realtime),
+        SourceConfig::Sim { scenario, realtime } => {
+            let route = sim_route::load(scenario)?;
+            let settings = sim_settings(loaded, route.gap_s)?;
+            (
+                Box::new(SimSource::new(route.crossings, settings)?),
+                *realtime,
+            )
+        }
+    })
+}
+
+pub fn run(args: &AcquireArgs) -> Result<()> {
+    init_logging(args.log);
+    let mut loaded = load(args.config.as_deref(), args.bridges.as_deref())?;
+    if let Some(s) = &args.source {
+        loaded.config.source = s.clone();
+    } else if args.config.is_none() {
+        bail!("give --source KIND:ARG or --config acquire.toml");
+    }
+    if let Some(dir) = &args.record {
+        loaded.config.record.enabled = true;
+        loaded.config.record.dir = dir.clone();
+    }
+    let (mut source, mut realtime) = open_source(&loaded)?;
+    if args.realtime {
+        realtime = true;
+    }
+    if args.fast {
+        realtime = false;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(signal, stop.clone())
+            .with_context(|| format!("cannot install the handler for signal {signal}"))?;
+    }
+    let cfg = &loaded.config;
+    let recorder = if cfg.record.enabled {
+        let opts = RecorderOptions::from(&cfg.record);
+        Some(Recorder::in_dir(&cfg.record.dir, opts, source.iface())?)
+    } else {
+        None
+    };
+    let ipc = if args.no_ipc {
+        None
+    } else {
+        Some(IpcPublisher::open(&loaded.iceoryx2)?)
+    };
+    let core_cfg = CoreConfig {
+        silent_after_ns: (cfg.health.node_silent_after_s * 1e9) as u64,
+        ..CoreConfig::default()
+    };
+    let mut core = AcquireCore::new(loaded.codec.clone(), &loaded.trailer, core_cfg);
+    let mut sinks = Sinks { recorder, ipc };
+    let opts = RunOptions {
+        realtime,
+        health_interval_ns: (cfg.health.interval_s * 1e9) as u64,
+        stop,
+    };
+    tracing::info!(source = ?cfg.source, realtime, record = cfg.record.enabled, "acquiring");
+    let summary = run_loop(
+        source.as_mut(),
+        &mut core,
+        &mut sinks,
+        &opts,
+        &mut SdNotify::from_env(),
+    )?;
+    let c = &summary.counters;
+    tracing::info!(
+        frames = c.frames,
+        accel_batches = summary.accel_batches,
+        gnss_fixes = summary.gnss_fixes,
+        counter_gaps = c.counter_gaps,
+        unknown_ids = c.unknown_ids,
+        bad_lengths = c.bad_lengths,
+        stopped_by_signal = summary.stopped,
+        files = ?summary.files,
+        "acquisition finished"
+    );
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! `driveby analyze FILE.mcap...`: the processor's analysis on recordings, no daemon needed.
+//! The files form one stream (in the order given), fed through the same `Processor` the live
+//! `driveby process` uses; each crossing is printed as one JSON object (`--json`) or a table row.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use driveby_process::processor::{Output, Processor};
+use driveby_process::recording::feed_file;
+use driveby_process::report::CrossingReport;
+use driveby_process::store::Store;
+use driveby_wire::config::{BridgesConfig, ProcessConfig, TrailerConfig};
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// MCAP recordings in the wire::topics format, analysed as one stream in this order.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// bridges.toml; the built-in demo bridge when absent.
+    #[arg(long)]
+    pub bridges: Option<PathBuf>,
+    /// trailer.toml; the built-in trailer when absent.
+    #[arg(long)]
+    pub trailer: Option<PathBuf>,
+    /// process.toml (analysis settings); built-in defaults when absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// One JSON object per crossing on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Include each crossing's PSD excerpt in the JSON.
+    #[arg(long)]
+    pub psd: bool,
+    /// Also store the reports (and baselines) in this results database.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+}
+
+/// Loads bridges, trailer and process settings from the given files or the built-ins.
+pub fn load_configs(
+    bridges: Option<&PathBuf>,
+    trailer: Option<&PathBuf>,
+    config: Option<&PathBuf>,
+) -> Result<(BridgesConfig, TrailerConfig, ProcessConfig)> {
+    let bridges = match bridges {
+        Some(p) => BridgesConfig::from_file(p).context("loading the bridges file")?,
+        None => BridgesConfig::default(),
+    };
+    let trailer = match trailer {
+        Some(p) => TrailerConfig::from_file(p).context("loading the trailer file")?,
+        None => TrailerConfig::default(),
+    };
+    let config = match config {
+        Some(p) => ProcessConfig::from_file(p).context("loading the process settings")?,
+        None => ProcessConfig::default(),
+    };
+    Ok((bridges, trailer, config))
+}
+
+/// The JSON line of one report: the report plus the file it came from and the truth damping.
+pub fn report_json(report: &CrossingReport, file: &str, with_psd: bool) -> serde_json::Value {
+    let mut r = report.clone();
+    if !with_psd {
+        r.psd = None;
+    }
+    let mut v = serde_json::to_value(&r).unwrap_or(serde_json::Value::Null);
+    if let Some(obj) = v.as_object_mut() {
+        obj.insert("file".into(), file.into());
+        obj.insert(
+            "truth_damping".into(),
+            report.truth.as_ref().map(|t| t.damping).into(),
+        );
+    }
+    v
+}
+
+pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    let (bridges, trailer, config) = load_configs(
+        args.bridges.as_ref(),
+        args.trailer.as_ref(),
+        args.config.as_ref(),
+    )?;
+    let mut processor = Processor::new(&bridges.bridges, &trailer, &config);
+    let mut store = match &args.db {
+        Some(p) => Some(Store::open(p).with_context(|| format!("opening {}", p.display()))?),
+        None => None,
+    };
+    let mut store_errors = Vec::new();
+    let mut problems = Vec::new();
+    let mut count = 0usize;
+    if !args.json {
+        println!(
+            "{:<12} {:>16} {:>6} {:<10} {:>8} {:>9} {:>11} {:>11} {:>8}  flags",
+            "bridge",
+            "t_enter_ns",
+            "ok",
+            "outcome",
+            "v m/s",
+            "f_pk Hz",
+            "peak_psd",
+            "band_pow",
+            "truth%"
+        );
+    }
+    // A closed pipe (`| head`) ends the output quietly instead of panicking.
+    let mut stdout = std::io::stdout().lock();
+    let mut emit = |line: String| {
+        use std::io::Write;
+        let _ = writeln!(stdout, "{line}");
+    };
+    let mut print = |outputs: Vec<Output>, file: &str| {
+        for o in outputs {
+            if let (Some(st), Output::Baseline(b)) = (store.as_mut(), &o)
+                && let Err(e) = st.save_baseline(b, 0)
+            {
+                store_errors.push(e.to_string());
+            }
+            let Output::Report(r) = o else { continue };
+            if let Some(st) = store.as_mut()
+                && let Err(e) = st.insert(&r)
+            {
+                store_errors.push(e.to_string());
+            }
+            count += 1;
+            if args.json {
+                emit(report_json(&r, file, args.psd).to_string());
+            } else {
+                let opt =
+                    |x: Option<f64>, p: usize| x.map_or("-".to_owned(), |v| format!("{v:.p$e}"));
+                emit(format!(
+                    "{:<12} {:>16} {:>6} {:<10} {:>8.2} {:>9} {:>11} {:>11} {:>8}  {:?}",
+                    r.bridge_id,
+                    r.t_enter_ns,
+                    r.complete,
+                    serde_json::to_value(r.outcome)
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_owned))
+                        .unwrap_or_default(),
+                    r.speed_mps,
+                    r.peak_freq_hz.map_or("-".to_owned(), |f| format!("{f:.3}")),
+                    opt(r.peak_psd, 3),
+                    opt(r.band_power, 3),
+                    r.truth
+                        .as_ref()
+                        .map_or("-".to_owned(), |t| format!("{:.2}", 100.0 * t.damping)),
+                    r.quality.flags
+                ));
+            }
+        }
+    };
+    let mut last_file = String::new();
+    for path in &args.files {
+        let name = path.display().to_string();
+        let summary =
+            feed_file(path, &mut processor).with_context(|| format!("analysing {name}"))?;
+        if let Some(why) = summary.truncated {
+            eprintln!(
+                "warning: {why}; analysed the {} messages before it",
+                summary.messages
+            );
+            problems.push(why);
+        }
+        if summary.bad_messages > 0 {
+            eprintln!(
+                "warning: {name}: {} messages did not decode",
+                summary.bad_messages
+            );
+        }
+        print(processor.take_outputs(), &name);
+        last_file = name;
+    }
+    processor.finish();
+    print(processor.take_outputs(), &last_file);
+    if let Some(e) = store_errors.first() {
+        bail!("{} results could not be stored: {e}", store_errors.len());
+    }
+    if count == 0 {
+        eprintln!("no crossings of a configured bridge found");
+    }
+    if !problems.is_empty() {
+        bail!(
+            "{} recording(s) truncated: {}",
+            problems.len(),
+            problems.join("; ")
+        );
+    }
+    Ok(())
+}

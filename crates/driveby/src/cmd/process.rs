@@ -1,0 +1,266 @@
+//! `driveby process`: the live processor. Subscribes to the acquisition daemon's iceoryx2
+//! services, reports every crossing as one structured tracing event, publishes it on
+//! `/crossing/report` and stores it (SQLite, writer thread); tells systemd when it is ready and
+//! that it is alive (sd_notify READY and WATCHDOG); SIGTERM ends it cleanly, reporting
+//! crossings in flight as ended.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use driveby_process::live::{self, LiveExit, LiveHooks, LiveStats, ReportPublisher};
+use driveby_process::processor::{Output, Processor};
+use driveby_process::report::CrossingReport;
+use driveby_process::store::{Store, StoreWriter};
+use driveby_wire::config::{BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig};
+
+/// Log output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// Journald under systemd (JSON when there is no journald socket), text on a terminal.
+    Auto,
+    Text,
+    Json,
+    Journald,
+}
+
+#[derive(Args, Debug)]
+pub struct ProcessArgs {
+    /// process.toml; its bridges/trailer/iceoryx2 paths are relative to its folder.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Overrides the bridges file named in the config.
+    #[arg(long)]
+    pub bridges: Option<PathBuf>,
+    /// Overrides the trailer file named in the config.
+    #[arg(long)]
+    pub trailer: Option<PathBuf>,
+    /// Overrides the iceoryx2 file named in the config.
+    #[arg(long)]
+    pub iceoryx2: Option<PathBuf>,
+    /// Overrides the results database of the config.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
+    pub log_format: LogFormat,
+}
+
+/// Installs the tracing subscriber; journald falls back to JSON without a journald socket.
+pub fn init_logging(format: LogFormat) {
+    use tracing_subscriber::prelude::*;
+    let filter = || {
+        tracing_subscriber::EnvFilter::try_from_default_env()
+            .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"))
+    };
+    let under_systemd = std::env::var_os("INVOCATION_ID").is_some();
+    let format = match format {
+        LogFormat::Auto if under_systemd => LogFormat::Journald,
+        LogFormat::Auto => LogFormat::Text,
+        f => f,
+    };
+    let json = || {
+        tracing_subscriber::fmt::layer()
+            .json()
+            .flatten_event(true)
+            .with_writer(std::io::stderr)
+    };
+    let result = match format {
+        LogFormat::Journald => match tracing_journald::layer() {
+            Ok(layer) => tracing_subscriber::registry()
+                .with(filter())
+                .with(layer)
+                .try_init(),
+            Err(e) => {
+                let r = tracing_subscriber::registry()
+                    .with(filter())
+                    .with(json())
+                    .try_init();
+                tracing::warn!(error = %e, "no journald socket; logging JSON to stderr");
+                r
+            }
+        },
+        LogFormat::Json => tracing_subscriber::registry()
+            .with(filter())
+            .with(json())
+            .try_init(),
+        _ => tracing_subscriber::registry()
+            .with(filter())
+            .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+            .try_init(),
+    };
+    let _ = result;
+}
+
+/// Logs one crossing as one structured event.
+pub fn log_report(r: &CrossingReport) {
+    let json = serde_json::to_string(&{
+        let mut slim = r.clone();
+        slim.psd = None;
+        slim
+    })
+    .unwrap_or_default();
+    let outcome = serde_json::to_value(r.outcome)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default();
+    tracing::info!(
+        target: "driveby::crossing",
+        bridge_id = %r.bridge_id,
+        complete = r.complete,
+        outcome = %outcome,
+        t_enter_ns = r.t_enter_ns,
+        t_exit_ns = r.t_exit_ns,
+        speed_mps = r.speed_mps,
+        peak_freq_hz = r.peak_freq_hz,
+        peak_psd = r.peak_psd,
+        band_power = r.band_power,
+        flags = ?r.quality.flags,
+        truth_damping = r.truth.as_ref().map(|t| t.damping),
+        report = %json,
+        "crossing"
+    );
+    if let Some(c) = r.change.as_ref().filter(|c| c.warning) {
+        tracing::warn!(
+            target: "driveby::alarm",
+            bridge_id = %r.bridge_id,
+            t_enter_ns = r.t_enter_ns,
+            shift_log10 = c.shift_log10,
+            p_value = c.p_value,
+            sliding_n = c.sliding_n,
+            "damping indicator shifted beyond the configured level"
+        );
+    }
+}
+
+struct Hooks<'a> {
+    publisher: ReportPublisher,
+    writer: &'a StoreWriter,
+    watchdog: Option<Duration>,
+    last_ping: Instant,
+}
+
+impl LiveHooks for Hooks<'_> {
+    fn output(&mut self, output: &Output, _stats: &LiveStats) {
+        match output {
+            Output::Axle(a) => tracing::debug!(
+                bridge_id = %a.bridge_id, axle = %a.axle.as_str(), kind = ?a.kind, t_ns = a.t_ns,
+                "axle edge"
+            ),
+            Output::Report(r) => {
+                log_report(r);
+                if let Err(e) = self.publisher.publish(r) {
+                    tracing::warn!(error = %e, "could not publish the crossing report");
+                }
+                if !self.writer.submit(r) {
+                    tracing::warn!("results store queue full: report not stored");
+                }
+            }
+            Output::Baseline(b) => {
+                self.writer.submit_baseline(b, 0);
+            }
+        }
+    }
+
+    fn tick(&mut self, _stats: &LiveStats) -> bool {
+        if let Some(interval) = self.watchdog
+            && self.last_ping.elapsed() >= interval / 2
+        {
+            let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+            self.last_ping = Instant::now();
+        }
+        true
+    }
+
+    fn input_gap(&mut self, silent_s: f64, stats: &LiveStats) {
+        tracing::warn!(
+            silent_s,
+            input_gaps = stats.input_gaps,
+            sequence_gaps = stats.sequence_gaps,
+            missing_samples = stats.missing_samples,
+            "no input from acquisition; crossings in flight ended as data gaps, re-attaching"
+        );
+    }
+}
+
+fn resolve(base: &Path, over: Option<&PathBuf>, named: &str) -> PathBuf {
+    over.cloned()
+        .unwrap_or_else(|| ProcessConfig::resolve(base, named))
+}
+
+pub fn run(args: &ProcessArgs) -> Result<()> {
+    init_logging(args.log_format);
+    let (config, base) = match &args.config {
+        Some(p) => (
+            ProcessConfig::from_file(p).context("loading process.toml")?,
+            p.parent().map(Path::to_path_buf).unwrap_or_default(),
+        ),
+        None => (ProcessConfig::default(), PathBuf::from(".")),
+    };
+    let load_or_default = |over: Option<&PathBuf>, named: &str| -> Option<PathBuf> {
+        let p = resolve(&base, over, named);
+        (over.is_some() || args.config.is_some()).then_some(p)
+    };
+    let bridges = match load_or_default(args.bridges.as_ref(), &config.bridges) {
+        Some(p) => BridgesConfig::from_file(&p).context("loading bridges")?,
+        None => BridgesConfig::default(),
+    };
+    let trailer = match load_or_default(args.trailer.as_ref(), &config.trailer) {
+        Some(p) => TrailerConfig::from_file(&p).context("loading trailer")?,
+        None => TrailerConfig::default(),
+    };
+    let ice = match load_or_default(args.iceoryx2.as_ref(), &config.iceoryx2) {
+        Some(p) => Iceoryx2Config::from_file(&p).context("loading iceoryx2 services")?,
+        None => Iceoryx2Config::default(),
+    };
+    let db = args
+        .db
+        .clone()
+        .unwrap_or_else(|| ProcessConfig::resolve(&base, &config.store.path));
+    let mut processor = Processor::new(&bridges.bridges, &trailer, &config);
+    let stored = Store::open(&db)
+        .and_then(|s| s.baselines())
+        .with_context(|| format!("opening the results store {}", db.display()))?;
+    processor.restore_baselines(&stored);
+    let writer = StoreWriter::spawn(&db, config.store.queue)
+        .with_context(|| format!("starting the store writer on {}", db.display()))?;
+    let node = live::create_node(&config.service.node_name).context("iceoryx2 node")?;
+    let publisher = ReportPublisher::open(&node, &config.service).context("report service")?;
+    let mut hooks = Hooks {
+        publisher,
+        writer: &writer,
+        watchdog: sd_notify::watchdog_enabled(),
+        last_ping: Instant::now(),
+    };
+    tracing::info!(
+        bridges = bridges.bridges.len(),
+        db = %db.display(),
+        accel = %ice.accel.service,
+        "driveby process ready"
+    );
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
+    let tick = hooks.watchdog.map_or(Duration::from_millis(500), |w| {
+        (w / 4).min(Duration::from_millis(500))
+    });
+    let stale = Duration::from_secs_f64(config.service.stale_after_s);
+    let exit = live::run(&node, &ice, stale, tick, &mut processor, &mut hooks)
+        .context("live processing")?;
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
+    processor.finish();
+    for out in processor.take_outputs() {
+        hooks.output(&out, &LiveStats::default());
+    }
+    let stats = writer.stats();
+    tracing::info!(
+        ?exit,
+        stored = stats.written.load(std::sync::atomic::Ordering::Relaxed),
+        dropped = stats.dropped.load(std::sync::atomic::Ordering::Relaxed),
+        "driveby process stopping"
+    );
+    drop(hooks);
+    writer.close();
+    if exit == LiveExit::Stopped {
+        tracing::info!("stopped on request");
+    }
+    Ok(())
+}

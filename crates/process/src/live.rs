@@ -1,0 +1,301 @@
+//! Live input over iceoryx2: subscribers on the acquisition daemon's services, woken by their
+//! paired event services through one WaitSet (no polling), feeding a [`Processor`]; and the
+//! `/crossing/report` publisher. iceoryx2 `ipc::Service` ports are not `Send`, so everything
+//! here runs on the thread that calls [`run`].
+//!
+//! When no input arrives for `stale_after_s` (the daemon stopped or restarted), the ports are
+//! dropped and re-opened with `open_or_create`, so the processor re-attaches to a restarted
+//! daemon; crossings in flight end as data gaps and the gap is reported.
+
+use std::time::{Duration, Instant};
+
+use driveby_wire::config::{Iceoryx2Config, ReportServiceConfig, ServiceConfig};
+use driveby_wire::ipc::{AccelBatch, CrossingReportJson, GnssFix, SpeedSample};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+
+use crate::detector::Fix;
+use crate::error::{ProcessError, Result};
+use crate::processor::{Output, Processor};
+use crate::report::CrossingReport;
+
+type Svc = ipc::Service;
+
+/// Counters of the live loop.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LiveStats {
+    pub accel_batches: u64,
+    pub gnss_fixes: u64,
+    pub speed_samples: u64,
+    /// Accel batches whose first sample did not follow the node's previous batch.
+    pub sequence_gaps: u64,
+    /// Samples lost in those gaps.
+    pub missing_samples: u64,
+    /// Times the input went silent for longer than `stale_after_s` (and ports were re-opened).
+    pub input_gaps: u64,
+    /// Reports published.
+    pub reports_published: u64,
+}
+
+/// Why [`run`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LiveExit {
+    /// SIGTERM.
+    Terminate,
+    /// SIGINT.
+    Interrupt,
+    /// The hook asked to stop.
+    Stopped,
+}
+
+/// What the binary plugs into the loop.
+pub trait LiveHooks {
+    /// Called with each output (axle event, report); publish/log/store here.
+    fn output(&mut self, output: &Output, stats: &LiveStats);
+    /// Called at least every `tick`; return `false` to stop. Ping the watchdog here.
+    fn tick(&mut self, stats: &LiveStats) -> bool;
+    /// The input was silent for `silent_s` and the ports are re-opened.
+    fn input_gap(&mut self, silent_s: f64, stats: &LiveStats);
+}
+
+fn service_name(name: &str) -> Result<ServiceName> {
+    ServiceName::new(name).map_err(|e| ProcessError::ipc("service name", e))
+}
+
+struct Stream<T: std::fmt::Debug + ZeroCopySend + 'static> {
+    sub: Subscriber<Svc, T, ()>,
+    listener: Listener<Svc>,
+}
+
+fn open_stream<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Svc>,
+    cfg: &ServiceConfig,
+) -> Result<Stream<T>> {
+    let service = node
+        .service_builder(&service_name(&cfg.service)?)
+        .publish_subscribe::<T>()
+        .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
+        .history_size(cfg.history_size)
+        .max_subscribers(cfg.max_subscribers)
+        .max_publishers(cfg.max_publishers)
+        .open_or_create()
+        .map_err(|e| ProcessError::ipc("opening a publish-subscribe service", e))?;
+    let sub = service
+        .subscriber_builder()
+        .buffer_size(cfg.subscriber_max_buffer_size)
+        .create()
+        .map_err(|e| ProcessError::ipc("creating a subscriber", e))?;
+    let event = node
+        .service_builder(&service_name(&cfg.event)?)
+        .event()
+        .open_or_create()
+        .map_err(|e| ProcessError::ipc("opening an event service", e))?;
+    let listener = event
+        .listener_builder()
+        .create()
+        .map_err(|e| ProcessError::ipc("creating a listener", e))?;
+    Ok(Stream { sub, listener })
+}
+
+/// The `/crossing/report` publisher and its notifier.
+pub struct ReportPublisher {
+    publisher: Publisher<Svc, CrossingReportJson, ()>,
+    notifier: Notifier<Svc>,
+}
+
+impl ReportPublisher {
+    /// Opens (or creates) the report service on `node`.
+    pub fn open(node: &Node<Svc>, cfg: &ReportServiceConfig) -> Result<Self> {
+        let service = node
+            .service_builder(&service_name(&cfg.service)?)
+            .publish_subscribe::<CrossingReportJson>()
+            .subscriber_max_buffer_size(16)
+            .history_size(4)
+            .max_subscribers(8)
+            .max_publishers(2)
+            .open_or_create()
+            .map_err(|e| ProcessError::ipc("opening the report service", e))?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| ProcessError::ipc("creating the report publisher", e))?;
+        let event = node
+            .service_builder(&service_name(&cfg.event)?)
+            .event()
+            .open_or_create()
+            .map_err(|e| ProcessError::ipc("opening the report event service", e))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| ProcessError::ipc("creating the report notifier", e))?;
+        Ok(Self {
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Publishes a report (without its PSD if the whole does not fit).
+    pub fn publish(&self, report: &CrossingReport) -> Result<()> {
+        let json = serde_json::to_string(report).unwrap_or_default();
+        let payload = match CrossingReportJson::new(report.t_exit_ns, &json) {
+            Some(p) => p,
+            None => {
+                let mut slim = report.clone();
+                slim.psd = None;
+                let json = serde_json::to_string(&slim).unwrap_or_default();
+                CrossingReportJson::new(report.t_exit_ns, &json).ok_or_else(|| {
+                    ProcessError::ipc("publishing a report", "report JSON larger than 8 KiB")
+                })?
+            }
+        };
+        self.publisher
+            .send_copy(payload)
+            .map_err(|e| ProcessError::ipc("publishing a report", e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| ProcessError::ipc("notifying a report", e))?;
+        Ok(())
+    }
+}
+
+/// Creates the processor's iceoryx2 node.
+pub fn create_node(name: &str) -> Result<Node<Svc>> {
+    let name = NodeName::new(name).map_err(|e| ProcessError::ipc("node name", e))?;
+    NodeBuilder::new()
+        .name(&name)
+        .create::<Svc>()
+        .map_err(|e| ProcessError::ipc("creating the node", e))
+}
+
+/// One received sample of any input service.
+enum Item {
+    Accel(Box<AccelBatch>),
+    Gnss(GnssFix),
+    Speed(SpeedSample),
+}
+
+impl Item {
+    fn t_ns(&self) -> u64 {
+        match self {
+            Item::Accel(b) => b.t_ns,
+            Item::Gnss(f) => f.t_ns,
+            Item::Speed(v) => v.t_ns,
+        }
+    }
+}
+
+fn feed(processor: &mut Processor, item: &Item) {
+    match item {
+        Item::Accel(b) => {
+            // A node trailer.toml does not list has no axle: not usable for the analysis.
+            if let Some(axle) = b.axle() {
+                processor.push_accel(axle, b.t_ns, b.rate_hz, b.samples());
+            }
+        }
+        Item::Gnss(f) => processor.push_fix(&Fix {
+            t_ns: f.t_ns,
+            lat_deg: f.lat_deg,
+            lon_deg: f.lon_deg,
+            speed_mps: f.speed_mps,
+            heading_deg: f.heading_deg,
+            fix_type: f.fix,
+        }),
+        Item::Speed(v) => processor.push_speed(v.t_ns, v.speed_mps),
+    }
+}
+
+/// Runs the live loop until a signal or the hooks stop it. `tick` bounds every wait.
+pub fn run(
+    node: &Node<Svc>,
+    services: &Iceoryx2Config,
+    stale_after: Duration,
+    tick: Duration,
+    processor: &mut Processor,
+    hooks: &mut dyn LiveHooks,
+) -> Result<LiveExit> {
+    let mut stats = LiveStats::default();
+    let mut next_seq: [Option<u64>; 256] = [None; 256];
+    loop {
+        let accel = open_stream::<AccelBatch>(node, &services.accel)?;
+        let gnss = open_stream::<GnssFix>(node, &services.gnss)?;
+        let speed = open_stream::<SpeedSample>(node, &services.speed)?;
+        let waitset = WaitSetBuilder::new()
+            .create::<Svc>()
+            .map_err(|e| ProcessError::ipc("creating the WaitSet", e))?;
+        let _guards = [&accel.listener, &gnss.listener, &speed.listener]
+            .into_iter()
+            .map(|l| waitset.attach_notification(l))
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(|e| ProcessError::ipc("attaching a listener", e))?;
+        let mut last_input = Instant::now();
+        let mut had_input = false;
+        loop {
+            let run = waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
+                .map_err(|e| ProcessError::ipc("waiting on the WaitSet", e))?;
+            match run {
+                WaitSetRunResult::TerminationRequest => return Ok(LiveExit::Terminate),
+                WaitSetRunResult::Interrupt => return Ok(LiveExit::Interrupt),
+                _ => {}
+            }
+            // Clear the notifications (level-triggered), then drain the data.
+            for l in [&accel.listener, &gnss.listener, &speed.listener] {
+                let _ = l.try_wait(|_| {});
+            }
+            let before = stats.accel_batches + stats.gnss_fixes + stats.speed_samples;
+            // Feed in time order across the three queues, as a recording would be read.
+            let mut items: Vec<Item> = Vec::new();
+            while let Ok(Some(s)) = accel.sub.receive() {
+                let b = *s.payload();
+                stats.accel_batches += 1;
+                let node_slot = &mut next_seq[usize::from(b.node)];
+                if let Some(expected) = *node_slot
+                    && b.first_seq > expected
+                {
+                    stats.sequence_gaps += 1;
+                    stats.missing_samples += b.first_seq - expected;
+                }
+                *node_slot = Some(b.first_seq + u64::from(b.count));
+                items.push(Item::Accel(Box::new(b)));
+            }
+            while let Ok(Some(s)) = gnss.sub.receive() {
+                stats.gnss_fixes += 1;
+                items.push(Item::Gnss(*s.payload()));
+            }
+            while let Ok(Some(s)) = speed.sub.receive() {
+                stats.speed_samples += 1;
+                items.push(Item::Speed(*s.payload()));
+            }
+            items.sort_by_key(Item::t_ns);
+            for item in &items {
+                feed(processor, item);
+            }
+            for out in processor.take_outputs() {
+                if matches!(out, Output::Report(_)) {
+                    stats.reports_published += 1;
+                }
+                hooks.output(&out, &stats);
+            }
+            if !hooks.tick(&stats) {
+                return Ok(LiveExit::Stopped);
+            }
+            if stats.accel_batches + stats.gnss_fixes + stats.speed_samples > before {
+                last_input = Instant::now();
+                had_input = true;
+            } else if had_input && last_input.elapsed() > stale_after {
+                stats.input_gaps += 1;
+                processor.interrupt();
+                for out in processor.take_outputs() {
+                    hooks.output(&out, &stats);
+                }
+                hooks.input_gap(last_input.elapsed().as_secs_f64(), &stats);
+                next_seq = [None; 256];
+                break;
+            }
+        }
+    }
+}

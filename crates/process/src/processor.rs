@@ -1,0 +1,258 @@
+//! The processor as a sans-io state machine: feed it axle batches, GNSS fixes, speed samples
+//! (and, for simulated data, the truth) in stream order; take out axle events, crossing reports
+//! and change warnings. `driveby process` feeds it from iceoryx2, `driveby analyze` from MCAP
+//! files, so both produce the same reports from the same data.
+
+use driveby_wire::axle::Axle;
+use driveby_wire::config::{BridgeEntry, ProcessConfig, TrailerConfig};
+
+use crate::analysis::{CrossingInput, analyze_crossing, window_ns};
+use crate::baseline::{BaselineSnapshot, Baselines};
+use crate::detector::{AxleEvent, CrossingDetector, CrossingEvent, DetectorOutput, Fix, Outcome};
+use crate::report::{CrossingReport, Truth};
+use crate::series::{AxleBuffer, SpeedTrack};
+
+/// What the processor reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Output {
+    /// A trailer axle entered or left a deck.
+    Axle(AxleEvent),
+    /// A crossing was analysed (or reported incomplete).
+    Report(Box<CrossingReport>),
+    /// A bridge's baseline or sliding set changed (store it).
+    Baseline(BaselineSnapshot),
+}
+
+/// The processor.
+#[derive(Debug)]
+pub struct Processor {
+    config: ProcessConfig,
+    bridges: Vec<BridgeEntry>,
+    spacing_m: f64,
+    antenna: driveby_wire::config::AntennaOffset,
+    detector: CrossingDetector,
+    front: AxleBuffer,
+    rear: AxleBuffer,
+    speed: SpeedTrack,
+    gnss_speed: SpeedTrack,
+    /// `(applies from, truth)`, oldest first.
+    truths: Vec<(u64, Truth)>,
+    baselines: Baselines,
+    pending: Vec<CrossingEvent>,
+    detected: Vec<DetectorOutput>,
+    outputs: Vec<Output>,
+    now_ns: u64,
+}
+
+impl Processor {
+    /// A processor for these bridges, trailer and settings.
+    pub fn new(bridges: &[BridgeEntry], trailer: &TrailerConfig, config: &ProcessConfig) -> Self {
+        let keep_s = config.buffer.seconds;
+        Self {
+            config: config.clone(),
+            bridges: bridges.to_vec(),
+            spacing_m: trailer.axle_spacing_m,
+            antenna: trailer.gnss_antenna,
+            detector: CrossingDetector::new(
+                bridges,
+                trailer.axle_spacing_m,
+                trailer.gnss_antenna,
+                config.detector,
+            ),
+            front: AxleBuffer::new(keep_s),
+            rear: AxleBuffer::new(keep_s),
+            speed: SpeedTrack::new(keep_s),
+            gnss_speed: SpeedTrack::new(keep_s),
+            truths: Vec::new(),
+            baselines: Baselines::new(config.baseline),
+            pending: Vec::new(),
+            detected: Vec::new(),
+            outputs: Vec::new(),
+            now_ns: 0,
+        }
+    }
+
+    /// Restores stored baselines.
+    pub fn restore_baselines(&mut self, snapshots: &[BaselineSnapshot]) {
+        for s in snapshots {
+            self.baselines.restore(s);
+        }
+    }
+
+    /// The current baseline of a bridge.
+    pub fn baseline(&self, bridge_id: &str) -> Option<BaselineSnapshot> {
+        self.baselines.snapshot(bridge_id)
+    }
+
+    /// Latest stream time seen, ns.
+    pub fn now_ns(&self) -> u64 {
+        self.now_ns
+    }
+
+    /// Time running backwards by more than `max_gap_s` means a new stream (another file, a
+    /// restarted clock): crossings in flight end as data gaps and the buffers start afresh.
+    fn check_time(&mut self, t_ns: u64) {
+        let max_gap_ns = (self.config.detector.max_gap_s * 1e9) as u64;
+        if t_ns + max_gap_ns >= self.now_ns {
+            return;
+        }
+        self.interrupt();
+        self.route_detected();
+        let pending = std::mem::take(&mut self.pending);
+        for ev in pending {
+            self.report(&ev);
+        }
+        let trailer_spacing = self.spacing_m;
+        self.detector = CrossingDetector::new(
+            &self.bridges,
+            trailer_spacing,
+            self.antenna,
+            self.config.detector,
+        );
+        for b in [&mut self.front, &mut self.rear] {
+            b.clear();
+        }
+        self.speed.clear();
+        self.gnss_speed.clear();
+        self.now_ns = t_ns;
+    }
+
+    /// Feeds a batch of one axle's samples.
+    pub fn push_accel(&mut self, axle: Axle, t_ns: u64, rate_hz: f64, samples_mps2: &[f64]) {
+        self.check_time(t_ns);
+        match axle {
+            Axle::Front => self.front.push(t_ns, rate_hz, samples_mps2),
+            Axle::Rear => self.rear.push(t_ns, rate_hz, samples_mps2),
+        }
+        self.tick(t_ns);
+    }
+
+    /// Feeds a GNSS fix.
+    pub fn push_fix(&mut self, fix: &Fix) {
+        self.check_time(fix.t_ns);
+        if fix.speed_mps.is_finite() {
+            self.gnss_speed.push(fix.t_ns, fix.speed_mps);
+        }
+        self.detector.push_fix(fix, &mut self.detected);
+        self.tick(fix.t_ns);
+    }
+
+    /// Feeds a vehicle speed sample.
+    pub fn push_speed(&mut self, t_ns: u64, speed_mps: f64) {
+        self.check_time(t_ns);
+        self.speed.push(t_ns, speed_mps);
+        self.detector
+            .push_speed(t_ns, speed_mps, &mut self.detected);
+        self.tick(t_ns);
+    }
+
+    /// Sets the simulation truth reported beside later crossings.
+    pub fn set_truth(&mut self, t_ns: u64, truth: Truth) {
+        self.truths.push((t_ns, truth));
+        if self.truths.len() > 64 {
+            self.truths.remove(0);
+        }
+    }
+
+    /// The input stream was interrupted (the processor's own gap, e.g. the daemon restarted):
+    /// crossings in progress end as data gaps.
+    pub fn interrupt(&mut self) {
+        let mut out = Vec::new();
+        self.detector.finish(self.now_ns, &mut out);
+        for o in &mut out {
+            if let DetectorOutput::Crossing(c) = o {
+                c.outcome = Outcome::DataGap;
+            }
+        }
+        self.detected.extend(out);
+        self.tick(self.now_ns);
+    }
+
+    /// The stream ended: crossings in progress end, pending windows are analysed with what
+    /// arrived.
+    pub fn finish(&mut self) {
+        self.detector.finish(self.now_ns, &mut self.detected);
+        self.route_detected();
+        let pending = std::mem::take(&mut self.pending);
+        for ev in pending {
+            self.report(&ev);
+        }
+    }
+
+    /// Takes the outputs produced so far.
+    pub fn take_outputs(&mut self) -> Vec<Output> {
+        std::mem::take(&mut self.outputs)
+    }
+
+    fn tick(&mut self, t_ns: u64) {
+        self.now_ns = self.now_ns.max(t_ns);
+        self.route_detected();
+        if self.pending.is_empty() {
+            return;
+        }
+        let settle_ns = (self.config.buffer.settle_s * 1e9) as u64;
+        let have = |b: Option<u64>, end: u64| b.is_some_and(|t| t >= end);
+        let mut i = 0;
+        while i < self.pending.len() {
+            let (_, end) = window_ns(&self.pending[i], &self.config.analysis);
+            let ready = (have(self.front.end_ns(), end)
+                && have(self.rear.end_ns(), end)
+                && (have(self.speed.end_ns(), end) || have(self.gnss_speed.end_ns(), end)))
+                || self.now_ns >= end + settle_ns;
+            if ready {
+                let ev = self.pending.remove(i);
+                self.report(&ev);
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    fn route_detected(&mut self) {
+        for o in std::mem::take(&mut self.detected) {
+            match o {
+                DetectorOutput::Axle(a) => self.outputs.push(Output::Axle(a)),
+                DetectorOutput::Crossing(c) if c.outcome == Outcome::Complete => {
+                    self.pending.push(c)
+                }
+                DetectorOutput::Crossing(c) => self.report(&c),
+            }
+        }
+    }
+
+    fn report(&mut self, ev: &CrossingEvent) {
+        let Some(bridge) = self.bridges.iter().find(|b| b.id == ev.bridge_id) else {
+            return;
+        };
+        let (w0, w1) = window_ns(ev, &self.config.analysis);
+        let front = self.front.extract(w0, w1);
+        let rear = self.rear.extract(w0, w1);
+        let mut speed = self.speed.window(w0, w1);
+        if speed.len() < 2 {
+            speed = self.gnss_speed.window(w0, w1);
+        }
+        let mut report = analyze_crossing(&CrossingInput {
+            event: ev,
+            front: front.as_ref(),
+            rear: rear.as_ref(),
+            speed: &speed,
+            bridge,
+            axle_spacing_m: self.spacing_m,
+            config: &self.config.analysis,
+        });
+        report.truth = self
+            .truths
+            .iter()
+            .rev()
+            .find(|(t, _)| *t <= ev.t_front_enter_ns)
+            .or(self.truths.first())
+            .map(|(_, truth)| truth.clone());
+        report.change = self.baselines.update(&report);
+        let usable = Baselines::usable(&report).is_some();
+        let id = report.bridge_id.clone();
+        self.outputs.push(Output::Report(Box::new(report)));
+        if usable && let Some(snapshot) = self.baselines.snapshot(&id) {
+            self.outputs.push(Output::Baseline(snapshot));
+        }
+    }
+}

@@ -1,0 +1,345 @@
+//! The results store: an embedded SQLite database (WAL journal, full sync, so a power loss
+//! loses at most the transaction in flight and never corrupts the file) with crossings, their
+//! indicators, quality and change statistics, and per-bridge baselines. The live processor
+//! writes through [`StoreWriter`], a thread fed by a bounded channel, so a slow disk never
+//! blocks the stream: when the queue is full a report is dropped and counted.
+
+pub mod schema;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::thread::JoinHandle;
+
+use crossbeam_channel::{Sender, TrySendError, bounded};
+use rusqlite::{Connection, OptionalExtension, params};
+use serde::{Deserialize, Serialize};
+
+use crate::baseline::BaselineSnapshot;
+use crate::error::{ProcessError, Result};
+use crate::report::CrossingReport;
+
+/// One row of a bridge's history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HistoryRow {
+    pub id: i64,
+    pub t_enter_ns: u64,
+    pub outcome: String,
+    pub complete: bool,
+    pub speed_mps: f64,
+    pub peak_freq_hz: Option<f64>,
+    pub peak_psd: Option<f64>,
+    pub band_power: Option<f64>,
+    pub truth_damping: Option<f64>,
+    pub flags: Option<String>,
+    pub shift_log10: Option<f64>,
+    pub warning: Option<bool>,
+}
+
+/// An open results database.
+#[derive(Debug)]
+pub struct Store {
+    conn: Connection,
+}
+
+impl Store {
+    /// Opens (creating if needed) and migrates the database at `path`.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let mut conn = Connection::open(path)?;
+        conn.pragma_update(None, "journal_mode", "WAL")?;
+        conn.pragma_update(None, "synchronous", "FULL")?;
+        conn.pragma_update(None, "foreign_keys", "ON")?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))?;
+        schema::migrate(&mut conn)?;
+        Ok(Self { conn })
+    }
+
+    /// The schema version of the open file.
+    pub fn schema_version(&self) -> Result<i64> {
+        Ok(self
+            .conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))?)
+    }
+
+    /// The journal mode (`wal`).
+    pub fn journal_mode(&self) -> Result<String> {
+        Ok(self
+            .conn
+            .pragma_query_value(None, "journal_mode", |r| r.get(0))?)
+    }
+
+    /// Stores one report (and its indicators, quality, change) in one transaction.
+    pub fn insert(&mut self, r: &CrossingReport) -> Result<i64> {
+        let json = serde_json::to_string(r).map_err(|e| ProcessError::Window(e.to_string()))?;
+        let tx = self.conn.transaction()?;
+        tx.execute(
+            "INSERT INTO crossings (bridge_id, t_enter_ns, t_exit_ns, outcome, complete, direction,
+                speed_mps, lag_s, fs_hz, samples, truth_damping, report_json)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+            params![
+                r.bridge_id,
+                r.t_enter_ns as i64,
+                r.t_exit_ns as i64,
+                outcome_name(r),
+                r.complete,
+                r.direction,
+                r.speed_mps,
+                r.lag_s,
+                r.fs_hz,
+                r.samples as i64,
+                r.truth.as_ref().map(|t| t.damping),
+                json
+            ],
+        )?;
+        let id = tx.last_insert_rowid();
+        if let Some(ind) = &r.indicators {
+            tx.execute(
+                "INSERT INTO indicators VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![
+                    id,
+                    ind.peak_freq_hz,
+                    ind.peak_psd,
+                    ind.band_power,
+                    ind.damping_ratio,
+                    ind.band_power_ratio
+                ],
+            )?;
+        }
+        let q = &r.quality;
+        let flags = serde_json::to_string(&q.flags).unwrap_or_else(|_| "[]".into());
+        tx.execute(
+            "INSERT INTO quality VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+            params![
+                id,
+                flags,
+                q.missing_samples[0] as i64,
+                q.missing_samples[1] as i64,
+                q.longest_gap_s,
+                q.saturated_samples as i64,
+                q.clipped_runs as i64,
+                q.speed_cv,
+                q.gnss.fixes,
+                q.gnss.poor_fixes,
+                q.gnss.max_dead_reckoning_s
+            ],
+        )?;
+        if let Some(c) = &r.change {
+            tx.execute(
+                "INSERT INTO change VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![id, c.value_log10, c.z, c.shift_log10, c.p_value, c.warning],
+            )?;
+        }
+        tx.commit()?;
+        Ok(id)
+    }
+
+    /// Stores a bridge's baseline.
+    pub fn save_baseline(&mut self, b: &BaselineSnapshot, t_ns: u64) -> Result<()> {
+        let json = serde_json::to_string(b).map_err(|e| ProcessError::Window(e.to_string()))?;
+        let band = b.band();
+        self.conn.execute(
+            "INSERT INTO baselines VALUES (?1, ?2, ?3, ?4, ?5, ?6)
+             ON CONFLICT (bridge_id) DO UPDATE SET n = ?2, mean_log10 = ?3, std_log10 = ?4,
+                snapshot_json = ?5, updated_ns = ?6",
+            params![
+                b.bridge_id,
+                b.values_log10.len() as i64,
+                band.map(|x| x.0),
+                band.map(|x| x.1),
+                json,
+                t_ns as i64
+            ],
+        )?;
+        Ok(())
+    }
+
+    /// All stored baselines.
+    pub fn baselines(&self) -> Result<Vec<BaselineSnapshot>> {
+        let mut stmt = self.conn.prepare("SELECT snapshot_json FROM baselines")?;
+        let rows = stmt.query_map([], |r| r.get::<_, String>(0))?;
+        let mut out = Vec::new();
+        for row in rows {
+            if let Ok(b) = serde_json::from_str(&row?) {
+                out.push(b);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Number of stored crossings.
+    pub fn count(&self) -> Result<i64> {
+        Ok(self
+            .conn
+            .query_row("SELECT count(*) FROM crossings", [], |r| r.get(0))?)
+    }
+
+    /// A bridge's crossings, oldest first.
+    pub fn history(&self, bridge_id: &str) -> Result<Vec<HistoryRow>> {
+        let mut stmt = self.conn.prepare(
+            "SELECT c.id, c.t_enter_ns, c.outcome, c.complete, c.speed_mps, i.peak_freq_hz,
+                    i.peak_psd, i.band_power, c.truth_damping, q.flags, ch.shift_log10, ch.warning
+             FROM crossings c
+             LEFT JOIN indicators i ON i.crossing_id = c.id
+             LEFT JOIN quality q ON q.crossing_id = c.id
+             LEFT JOIN change ch ON ch.crossing_id = c.id
+             WHERE c.bridge_id = ?1 ORDER BY c.t_enter_ns, c.id",
+        )?;
+        let rows = stmt.query_map([bridge_id], |r| {
+            Ok(HistoryRow {
+                id: r.get(0)?,
+                t_enter_ns: r.get::<_, i64>(1)? as u64,
+                outcome: r.get(2)?,
+                complete: r.get(3)?,
+                speed_mps: r.get(4)?,
+                peak_freq_hz: r.get(5)?,
+                peak_psd: r.get(6)?,
+                band_power: r.get(7)?,
+                truth_damping: r.get(8)?,
+                flags: r.get(9)?,
+                shift_log10: r.get(10)?,
+                warning: r.get(11)?,
+            })
+        })?;
+        Ok(rows.collect::<rusqlite::Result<Vec<_>>>()?)
+    }
+
+    /// The full report of crossing `id`.
+    pub fn report(&self, id: i64) -> Result<Option<CrossingReport>> {
+        let json: Option<String> = self
+            .conn
+            .query_row(
+                "SELECT report_json FROM crossings WHERE id = ?1",
+                [id],
+                |r| r.get(0),
+            )
+            .optional()?;
+        Ok(json.and_then(|j| serde_json::from_str(&j).ok()))
+    }
+
+    /// `PRAGMA integrity_check` is "ok".
+    pub fn integrity_ok(&self) -> Result<bool> {
+        let s: String = self
+            .conn
+            .query_row("PRAGMA integrity_check", [], |r| r.get(0))?;
+        Ok(s == "ok")
+    }
+}
+
+fn outcome_name(r: &CrossingReport) -> String {
+    serde_json::to_value(r.outcome)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
+}
+
+enum Job {
+    Report(Box<CrossingReport>),
+    Baseline(BaselineSnapshot, u64),
+}
+
+/// Counters of a [`StoreWriter`].
+#[derive(Debug, Default)]
+pub struct WriterStats {
+    /// Reports written.
+    pub written: AtomicU64,
+    /// Reports dropped because the queue was full.
+    pub dropped: AtomicU64,
+    /// Writes that failed.
+    pub failed: AtomicU64,
+}
+
+/// A writer thread owning the database; submitting never blocks.
+#[derive(Debug)]
+pub struct StoreWriter {
+    tx: Option<Sender<Job>>,
+    handle: Option<JoinHandle<()>>,
+    stats: Arc<WriterStats>,
+    path: PathBuf,
+}
+
+impl StoreWriter {
+    /// Opens the database (migrating it) and starts the writer with a queue of `queue` jobs.
+    pub fn spawn(path: impl AsRef<Path>, queue: usize) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let mut store = Store::open(&path)?;
+        let (tx, rx) = bounded::<Job>(queue.max(1));
+        let stats = Arc::new(WriterStats::default());
+        let st = Arc::clone(&stats);
+        let handle = std::thread::Builder::new()
+            .name("driveby-store".into())
+            .spawn(move || {
+                for job in rx {
+                    let ok = match job {
+                        Job::Report(r) => store.insert(&r).map(|_| ()),
+                        Job::Baseline(b, t) => store.save_baseline(&b, t),
+                    };
+                    match ok {
+                        Ok(()) => st.written.fetch_add(1, Ordering::Relaxed),
+                        Err(e) => {
+                            tracing::error!(error = %e, "results store write failed");
+                            st.failed.fetch_add(1, Ordering::Relaxed)
+                        }
+                    };
+                }
+            })
+            .map_err(|source| ProcessError::Io {
+                what: "starting the store writer thread".into(),
+                source,
+            })?;
+        Ok(Self {
+            tx: Some(tx),
+            handle: Some(handle),
+            stats,
+            path,
+        })
+    }
+
+    /// The database file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> &WriterStats {
+        &self.stats
+    }
+
+    /// Queues a report; `false` (and counted) when the queue is full.
+    pub fn submit(&self, report: &CrossingReport) -> bool {
+        self.send(Job::Report(Box::new(report.clone())))
+    }
+
+    /// Queues a baseline update.
+    pub fn submit_baseline(&self, b: &BaselineSnapshot, t_ns: u64) -> bool {
+        self.send(Job::Baseline(b.clone(), t_ns))
+    }
+
+    fn send(&self, job: Job) -> bool {
+        let Some(tx) = &self.tx else { return false };
+        match tx.try_send(job) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// Writes what is queued and stops the thread.
+    pub fn close(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.tx.take();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+impl Drop for StoreWriter {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

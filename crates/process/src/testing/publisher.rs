@@ -1,0 +1,149 @@
+//! A stand-in for `driveby acquire` on iceoryx2: its own node with publishers and notifiers on
+//! the acquisition services of an `iceoryx2.toml`, sending the simulated [`Msg`] streams; and a
+//! look at iceoryx2's node list, to check a process left no node behind.
+
+use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
+use driveby_wire::ipc::{AccelBatch, GnssFix, SpeedSample, speed_source};
+use iceoryx2::node::NodeView;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::*;
+
+use super::Msg;
+
+type Svc = ipc::Service;
+
+struct Port<T: std::fmt::Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<Svc, T, ()>,
+    notifier: Notifier<Svc>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + 'static> Port<T> {
+    fn open(node: &Node<Svc>, cfg: &ServiceConfig) -> Self {
+        let service = node
+            .service_builder(&ServiceName::new(&cfg.service).expect("service name"))
+            .publish_subscribe::<T>()
+            .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
+            .history_size(cfg.history_size)
+            .max_subscribers(cfg.max_subscribers)
+            .max_publishers(cfg.max_publishers)
+            .open_or_create()
+            .expect("publish-subscribe service");
+        let event = node
+            .service_builder(&ServiceName::new(&cfg.event).expect("event name"))
+            .event()
+            .open_or_create()
+            .expect("event service");
+        Self {
+            publisher: service.publisher_builder().create().expect("publisher"),
+            notifier: event.notifier_builder().create().expect("notifier"),
+        }
+    }
+
+    fn send(&self, value: T) {
+        self.publisher.send_copy(value).expect("send");
+        self.notifier.notify().expect("notify");
+    }
+}
+
+/// Publishers of the accel, GNSS and speed services on a node of their own. Dropping it
+/// removes the node and its ports, as a stopping daemon would.
+pub struct SimPublisher {
+    accel: Port<AccelBatch>,
+    gnss: Port<GnssFix>,
+    speed: Port<SpeedSample>,
+    _node: Node<Svc>,
+}
+
+impl SimPublisher {
+    /// A node named `node_name` publishing on the services of `ice`.
+    pub fn new(ice: &Iceoryx2Config, node_name: &str) -> Self {
+        let node = NodeBuilder::new()
+            .name(&NodeName::new(node_name).expect("node name"))
+            .create::<Svc>()
+            .expect("node");
+        Self {
+            accel: Port::open(&node, &ice.accel),
+            gnss: Port::open(&node, &ice.gnss),
+            speed: Port::open(&node, &ice.speed),
+            _node: node,
+        }
+    }
+
+    /// Sends one message (the truth has no iceoryx2 service and is skipped).
+    pub fn send(&self, m: &Msg) {
+        match m {
+            Msg::Accel(a) => {
+                let mut b = AccelBatch::new(Some(a.axle), a.node, a.seq, a.t_ns, a.rate_hz);
+                for &v in &a.samples_mps2 {
+                    b.push(v);
+                }
+                self.accel.send(b);
+            }
+            Msg::Gnss(g) => self.gnss.send(GnssFix {
+                t_ns: g.t_ns,
+                lat_deg: g.lat_deg,
+                lon_deg: g.lon_deg,
+                speed_mps: g.speed_mps,
+                heading_deg: g.heading_deg,
+                fix: g.fix,
+                satellites: 12,
+            }),
+            Msg::Speed(s) => self.speed.send(SpeedSample {
+                t_ns: s.t_ns,
+                speed_mps: s.speed_mps,
+                source: speed_source::SIM,
+            }),
+            Msg::Truth(_) => {}
+        }
+    }
+
+    /// Sends `msgs` faster than real time (a pause every 16 messages, so the subscriber
+    /// buffers keep up).
+    pub fn send_all(&self, msgs: &[Msg]) {
+        for (i, m) in msgs.iter().enumerate() {
+            self.send(m);
+            if i % 16 == 15 {
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+        }
+    }
+}
+
+/// The services of the default `iceoryx2.toml` (and a report service) under a prefix unique to
+/// this process and `tag`, so parallel tests do not share them.
+pub fn unique_services(tag: &str) -> (Iceoryx2Config, driveby_wire::config::ReportServiceConfig) {
+    let prefix = format!("test-{tag}-{}", std::process::id());
+    let mut ice = Iceoryx2Config::default();
+    for s in [
+        &mut ice.accel,
+        &mut ice.gnss,
+        &mut ice.speed,
+        &mut ice.health,
+    ] {
+        s.service = format!("{prefix}/{}", s.service);
+        s.event = format!("{prefix}/{}", s.event);
+    }
+    let mut rep = driveby_wire::config::ReportServiceConfig::default();
+    rep.service = format!("{prefix}/{}", rep.service);
+    rep.event = format!("{prefix}/{}", rep.event);
+    (ice, rep)
+}
+
+/// iceoryx2 nodes named `name` (alive, dead or otherwise listed) on this machine.
+pub fn nodes_named(name: &str) -> usize {
+    let mut n = 0;
+    Node::<Svc>::list(Config::global_config(), |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
+        };
+        if details.is_some_and(|d| d.name().as_str() == name) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .expect("node list");
+    n
+}

@@ -1,0 +1,237 @@
+//! Live path: a publisher thread (its own iceoryx2 node, as `driveby acquire` would be) sends
+//! a simulated crossing through shared memory; the processor's WaitSet loop turns it into a
+//! crossing report equal to the offline one, publishes it on the report service, and stops.
+
+mod support;
+
+use std::time::Duration;
+
+use driveby_process::live::{self, LiveHooks, LiveStats, ReportPublisher};
+use driveby_process::processor::{Output, Processor};
+use driveby_process::recording::feed_message;
+use driveby_process::report::CrossingReport;
+use driveby_wire::config::{Iceoryx2Config, ProcessConfig, ReportServiceConfig, TrailerConfig};
+use driveby_wire::ipc::{AccelBatch, GnssFix, SpeedSample, speed_source};
+use iceoryx2::prelude::*;
+use support::{Msg, Run, T0_NS, demo_bridge, simulate, streams};
+
+fn unique_services() -> (Iceoryx2Config, ReportServiceConfig) {
+    let tag = format!("test{}", std::process::id());
+    let mut ice = Iceoryx2Config::default();
+    for s in [
+        &mut ice.accel,
+        &mut ice.gnss,
+        &mut ice.speed,
+        &mut ice.health,
+    ] {
+        s.service = format!("{tag}/{}", s.service);
+        s.event = format!("{tag}/{}", s.event);
+    }
+    let mut rep = ReportServiceConfig::default();
+    rep.service = format!("{tag}/{}", rep.service);
+    rep.event = format!("{tag}/{}", rep.event);
+    (ice, rep)
+}
+
+fn publish_all(ice: &Iceoryx2Config, msgs: &[Msg]) {
+    let node = NodeBuilder::new().create::<ipc::Service>().expect("node");
+    macro_rules! port {
+        ($t:ty, $cfg:expr) => {{
+            let svc = node
+                .service_builder(&ServiceName::new(&$cfg.service).expect("name"))
+                .publish_subscribe::<$t>()
+                .subscriber_max_buffer_size($cfg.subscriber_max_buffer_size)
+                .history_size($cfg.history_size)
+                .max_subscribers($cfg.max_subscribers)
+                .max_publishers($cfg.max_publishers)
+                .open_or_create()
+                .expect("service");
+            let ev = node
+                .service_builder(&ServiceName::new(&$cfg.event).expect("name"))
+                .event()
+                .open_or_create()
+                .expect("event");
+            (
+                svc.publisher_builder().create().expect("publisher"),
+                ev.notifier_builder().create().expect("notifier"),
+            )
+        }};
+    }
+    let (pa, na) = port!(AccelBatch, ice.accel);
+    let (pg, ng) = port!(GnssFix, ice.gnss);
+    let (ps, ns) = port!(SpeedSample, ice.speed);
+    for (i, m) in msgs.iter().enumerate() {
+        match m {
+            Msg::Accel(a) => {
+                let mut b = AccelBatch::new(Some(a.axle), a.node, a.seq, a.t_ns, a.rate_hz);
+                for &v in &a.samples_mps2 {
+                    b.push(v);
+                }
+                pa.send_copy(b).expect("send");
+                na.notify().expect("notify");
+            }
+            Msg::Gnss(g) => {
+                pg.send_copy(GnssFix {
+                    t_ns: g.t_ns,
+                    lat_deg: g.lat_deg,
+                    lon_deg: g.lon_deg,
+                    speed_mps: g.speed_mps,
+                    heading_deg: g.heading_deg,
+                    fix: g.fix,
+                    satellites: 12,
+                })
+                .expect("send");
+                ng.notify().expect("notify");
+            }
+            Msg::Speed(s) => {
+                ps.send_copy(SpeedSample {
+                    t_ns: s.t_ns,
+                    speed_mps: s.speed_mps,
+                    source: speed_source::SIM,
+                })
+                .expect("send");
+                ns.notify().expect("notify");
+            }
+            Msg::Truth(_) => {}
+        }
+        // Faster than real time, but slow enough for the subscriber buffers.
+        if i % 16 == 0 {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    // Keep the ports alive until the processor has drained them.
+    std::thread::sleep(Duration::from_millis(1500));
+}
+
+struct Hooks {
+    reports: Vec<CrossingReport>,
+    publisher: ReportPublisher,
+    started: std::time::Instant,
+}
+
+impl LiveHooks for Hooks {
+    fn output(&mut self, output: &Output, _stats: &LiveStats) {
+        if let Output::Report(r) = output {
+            self.publisher.publish(r).expect("publish");
+            self.reports.push((**r).clone());
+        }
+    }
+    fn tick(&mut self, _stats: &LiveStats) -> bool {
+        self.reports.is_empty() && self.started.elapsed() < Duration::from_secs(60)
+    }
+    fn input_gap(&mut self, _silent_s: f64, _stats: &LiveStats) {}
+}
+
+#[test]
+fn live_report_equals_offline_report() {
+    let bridge = demo_bridge();
+    let trailer = TrailerConfig::default();
+    let cfg = ProcessConfig::default();
+    let run = Run::default();
+    let c = simulate(&run);
+    let msgs = streams(&c, &run, &bridge, &trailer, T0_NS);
+
+    let mut offline = Processor::new(std::slice::from_ref(&bridge), &trailer, &cfg);
+    for m in &msgs {
+        if !matches!(m, Msg::Truth(_)) {
+            feed_message(m.topic().name, &m.json(), &mut offline);
+        }
+    }
+    offline.finish();
+    let expected = offline
+        .take_outputs()
+        .into_iter()
+        .find_map(|o| match o {
+            Output::Report(r) => Some(*r),
+            _ => None,
+        })
+        .expect("offline report");
+
+    let (ice, rep) = unique_services();
+    let node = live::create_node("driveby-process-test").expect("node");
+    let publisher = ReportPublisher::open(&node, &rep).expect("report service");
+    // A subscriber on /crossing/report, as a dashboard would have.
+    let report_sub = node
+        .service_builder(&ServiceName::new(&rep.service).expect("name"))
+        .publish_subscribe::<driveby_wire::ipc::CrossingReportJson>()
+        .subscriber_max_buffer_size(16)
+        .history_size(4)
+        .max_subscribers(8)
+        .max_publishers(2)
+        .open_or_create()
+        .expect("open")
+        .subscriber_builder()
+        .create()
+        .expect("subscriber");
+    let ice2 = ice.clone();
+    let msgs2 = msgs.clone();
+    let sender = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        publish_all(&ice2, &msgs2);
+    });
+    let mut p = Processor::new(std::slice::from_ref(&bridge), &trailer, &cfg);
+    let mut hooks = Hooks {
+        reports: Vec::new(),
+        publisher,
+        started: std::time::Instant::now(),
+    };
+    let exit = live::run(
+        &node,
+        &ice,
+        Duration::from_secs(5),
+        Duration::from_millis(100),
+        &mut p,
+        &mut hooks,
+    )
+    .expect("live loop");
+    sender.join().expect("sender");
+    assert_eq!(exit, live::LiveExit::Stopped);
+    assert_eq!(hooks.reports.len(), 1, "{:#?}", hooks.reports);
+    let got = &hooks.reports[0];
+    let rel =
+        |a: Option<f64>, b: Option<f64>| ((a.expect("v") - b.expect("v")) / b.expect("v")).abs();
+    eprintln!(
+        "live vs offline: peak_psd {:.2e}, peak_freq {:.2e}, band_power {:.2e}",
+        rel(got.peak_psd, expected.peak_psd),
+        rel(got.peak_freq_hz, expected.peak_freq_hz),
+        rel(got.band_power, expected.band_power)
+    );
+    assert_eq!(
+        (
+            &got.bridge_id,
+            got.complete,
+            got.outcome,
+            got.t_enter_ns,
+            got.t_exit_ns,
+            got.samples
+        ),
+        (
+            &expected.bridge_id,
+            expected.complete,
+            expected.outcome,
+            expected.t_enter_ns,
+            expected.t_exit_ns,
+            expected.samples
+        )
+    );
+    assert_eq!(
+        got.quality.flags, expected.quality.flags,
+        "{:?} vs {:?}",
+        got.quality, expected.quality
+    );
+    for (a, b) in [
+        (got.peak_psd, expected.peak_psd),
+        (got.peak_freq_hz, expected.peak_freq_hz),
+        (got.band_power, expected.band_power),
+        (got.lag_s, expected.lag_s),
+    ] {
+        assert!(rel(a, b) < 1e-9, "{a:?} vs {b:?}");
+    }
+    let sample = report_sub
+        .receive()
+        .expect("receive")
+        .expect("a published report");
+    let json = sample.payload().text().expect("utf-8");
+    let published: CrossingReport = serde_json::from_str(json).expect("report JSON");
+    assert_eq!(published.t_enter_ns, expected.t_enter_ns);
+}
