@@ -30,21 +30,13 @@ fn ipc_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
     }
 }
 
-/// Opens (or creates) the publish-subscribe service of `cfg` for payload `T`.
+/// Opens (or creates) the publish-subscribe service of `cfg` for payload `T`, with the settings
+/// every driveby port shares (driveby_wire::ipc_services).
 pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     cfg: &ServiceConfig,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
-    let name = ServiceName::new(&cfg.service).map_err(|e| ipc_err("service", &cfg.service, e))?;
-    node.service_builder(&name)
-        .publish_subscribe::<T>()
-        .enable_safe_overflow(false)
-        .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
-        .history_size(cfg.history_size)
-        .max_subscribers(cfg.max_subscribers)
-        .max_publishers(cfg.max_publishers)
-        .open_or_create()
-        .map_err(|e| ipc_err("service", &cfg.service, e))
+    driveby_wire::ipc_services::open_pubsub(node, cfg).map_err(from_open)
 }
 
 /// Opens (or creates) the event service paired with `cfg`.
@@ -52,13 +44,15 @@ pub fn open_event(
     node: &Node<ipc::Service>,
     cfg: &ServiceConfig,
 ) -> Result<event::PortFactory<ipc::Service>, IpcError> {
-    let name = ServiceName::new(&cfg.event).map_err(|e| ipc_err("event service", &cfg.event, e))?;
-    node.service_builder(&name)
-        .event()
-        .max_listeners(cfg.max_subscribers)
-        .max_notifiers(cfg.max_publishers)
-        .open_or_create()
-        .map_err(|e| ipc_err("event service", &cfg.event, e))
+    driveby_wire::ipc_services::open_event(node, cfg).map_err(from_open)
+}
+
+fn from_open(e: driveby_wire::ipc_services::ServiceOpenError) -> IpcError {
+    IpcError {
+        what: e.what,
+        name: e.name,
+        reason: e.reason,
+    }
 }
 
 /// Creates an iceoryx2 node that leaves signal handling to the daemon.

@@ -60,6 +60,9 @@ pub trait LiveHooks {
     fn tick(&mut self, stats: &LiveStats) -> bool;
     /// The input was silent for `silent_s` and the ports are re-opened.
     fn input_gap(&mut self, silent_s: f64, stats: &LiveStats);
+    /// The subscriptions are open (first time, and after each re-attach): samples published
+    /// from now on are received. Tell systemd READY here.
+    fn attached(&mut self, _stats: &LiveStats) {}
 }
 
 fn service_name(name: &str) -> Result<ServiceName> {
@@ -75,24 +78,14 @@ fn open_stream<T: std::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<Svc>,
     cfg: &ServiceConfig,
 ) -> Result<Stream<T>> {
-    let service = node
-        .service_builder(&service_name(&cfg.service)?)
-        .publish_subscribe::<T>()
-        .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
-        .history_size(cfg.history_size)
-        .max_subscribers(cfg.max_subscribers)
-        .max_publishers(cfg.max_publishers)
-        .open_or_create()
+    let service = driveby_wire::ipc_services::open_pubsub::<T>(node, cfg)
         .map_err(|e| ProcessError::ipc("opening a publish-subscribe service", e))?;
     let sub = service
         .subscriber_builder()
         .buffer_size(cfg.subscriber_max_buffer_size)
         .create()
         .map_err(|e| ProcessError::ipc("creating a subscriber", e))?;
-    let event = node
-        .service_builder(&service_name(&cfg.event)?)
-        .event()
-        .open_or_create()
+    let event = driveby_wire::ipc_services::open_event(node, cfg)
         .map_err(|e| ProcessError::ipc("opening an event service", e))?;
     let listener = event
         .listener_builder()
@@ -231,6 +224,7 @@ pub fn run(
             .map(|l| waitset.attach_notification(l))
             .collect::<std::result::Result<Vec<_>, _>>()
             .map_err(|e| ProcessError::ipc("attaching a listener", e))?;
+        hooks.attached(&stats);
         let mut last_input = Instant::now();
         let mut had_input = false;
         loop {

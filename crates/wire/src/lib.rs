@@ -31,6 +31,8 @@ pub mod can;
 pub mod config;
 #[cfg(feature = "ipc")]
 pub mod ipc;
+#[cfg(feature = "ipc")]
+pub mod ipc_services;
 pub mod topics;
 
 /// The committed `firmware-config/driveby.dbc`, for tests and examples; deployed code reads the file.

@@ -20,20 +20,10 @@ struct Port<T: std::fmt::Debug + ZeroCopySend + 'static> {
 
 impl<T: std::fmt::Debug + ZeroCopySend + 'static> Port<T> {
     fn open(node: &Node<Svc>, cfg: &ServiceConfig) -> Self {
-        let service = node
-            .service_builder(&ServiceName::new(&cfg.service).expect("service name"))
-            .publish_subscribe::<T>()
-            .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
-            .history_size(cfg.history_size)
-            .max_subscribers(cfg.max_subscribers)
-            .max_publishers(cfg.max_publishers)
-            .open_or_create()
+        // The same settings as the daemon's ports, so either side may create the services.
+        let service = driveby_wire::ipc_services::open_pubsub::<T>(node, cfg)
             .expect("publish-subscribe service");
-        let event = node
-            .service_builder(&ServiceName::new(&cfg.event).expect("event name"))
-            .event()
-            .open_or_create()
-            .expect("event service");
+        let event = driveby_wire::ipc_services::open_event(node, cfg).expect("event service");
         Self {
             publisher: service.publisher_builder().create().expect("publisher"),
             notifier: event.notifier_builder().create().expect("notifier"),
@@ -146,4 +136,19 @@ pub fn nodes_named(name: &str) -> usize {
     })
     .expect("node list");
     n
+}
+
+/// Whether the publish-subscribe service (or, with `event`, the event service) `name` exists.
+pub fn service_exists(name: &str, event: bool) -> bool {
+    let pattern = if event {
+        iceoryx2::service::messaging_pattern::MessagingPattern::Event
+    } else {
+        iceoryx2::service::messaging_pattern::MessagingPattern::PublishSubscribe
+    };
+    Svc::does_exist(
+        &ServiceName::new(name).expect("service name"),
+        Config::global_config(),
+        pattern,
+    )
+    .expect("service lookup")
 }
