@@ -10,95 +10,14 @@ use driveby_process::live::{self, LiveHooks, LiveStats, ReportPublisher};
 use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_message;
 use driveby_process::report::CrossingReport;
-use driveby_wire::config::{Iceoryx2Config, ProcessConfig, ReportServiceConfig, TrailerConfig};
-use driveby_wire::ipc::{AccelBatch, GnssFix, SpeedSample, speed_source};
+use driveby_wire::config::{Iceoryx2Config, ProcessConfig, TrailerConfig};
 use iceoryx2::prelude::*;
+use support::publisher::{SimPublisher, unique_services};
 use support::{Msg, Run, T0_NS, demo_bridge, simulate, streams};
 
-fn unique_services() -> (Iceoryx2Config, ReportServiceConfig) {
-    let tag = format!("test{}", std::process::id());
-    let mut ice = Iceoryx2Config::default();
-    for s in [
-        &mut ice.accel,
-        &mut ice.gnss,
-        &mut ice.speed,
-        &mut ice.health,
-    ] {
-        s.service = format!("{tag}/{}", s.service);
-        s.event = format!("{tag}/{}", s.event);
-    }
-    let mut rep = ReportServiceConfig::default();
-    rep.service = format!("{tag}/{}", rep.service);
-    rep.event = format!("{tag}/{}", rep.event);
-    (ice, rep)
-}
-
 fn publish_all(ice: &Iceoryx2Config, msgs: &[Msg]) {
-    let node = NodeBuilder::new().create::<ipc::Service>().expect("node");
-    macro_rules! port {
-        ($t:ty, $cfg:expr) => {{
-            let svc = node
-                .service_builder(&ServiceName::new(&$cfg.service).expect("name"))
-                .publish_subscribe::<$t>()
-                .subscriber_max_buffer_size($cfg.subscriber_max_buffer_size)
-                .history_size($cfg.history_size)
-                .max_subscribers($cfg.max_subscribers)
-                .max_publishers($cfg.max_publishers)
-                .open_or_create()
-                .expect("service");
-            let ev = node
-                .service_builder(&ServiceName::new(&$cfg.event).expect("name"))
-                .event()
-                .open_or_create()
-                .expect("event");
-            (
-                svc.publisher_builder().create().expect("publisher"),
-                ev.notifier_builder().create().expect("notifier"),
-            )
-        }};
-    }
-    let (pa, na) = port!(AccelBatch, ice.accel);
-    let (pg, ng) = port!(GnssFix, ice.gnss);
-    let (ps, ns) = port!(SpeedSample, ice.speed);
-    for (i, m) in msgs.iter().enumerate() {
-        match m {
-            Msg::Accel(a) => {
-                let mut b = AccelBatch::new(Some(a.axle), a.node, a.seq, a.t_ns, a.rate_hz);
-                for &v in &a.samples_mps2 {
-                    b.push(v);
-                }
-                pa.send_copy(b).expect("send");
-                na.notify().expect("notify");
-            }
-            Msg::Gnss(g) => {
-                pg.send_copy(GnssFix {
-                    t_ns: g.t_ns,
-                    lat_deg: g.lat_deg,
-                    lon_deg: g.lon_deg,
-                    speed_mps: g.speed_mps,
-                    heading_deg: g.heading_deg,
-                    fix: g.fix,
-                    satellites: 12,
-                })
-                .expect("send");
-                ng.notify().expect("notify");
-            }
-            Msg::Speed(s) => {
-                ps.send_copy(SpeedSample {
-                    t_ns: s.t_ns,
-                    speed_mps: s.speed_mps,
-                    source: speed_source::SIM,
-                })
-                .expect("send");
-                ns.notify().expect("notify");
-            }
-            Msg::Truth(_) => {}
-        }
-        // Faster than real time, but slow enough for the subscriber buffers.
-        if i % 16 == 0 {
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
+    let publisher = SimPublisher::new(ice, &format!("driveby-acquire-test-{}", std::process::id()));
+    publisher.send_all(msgs);
     // Keep the ports alive until the processor has drained them.
     std::thread::sleep(Duration::from_millis(1500));
 }
@@ -147,7 +66,7 @@ fn live_report_equals_offline_report() {
         })
         .expect("offline report");
 
-    let (ice, rep) = unique_services();
+    let (ice, rep) = unique_services("live");
     let node = live::create_node("driveby-process-test").expect("node");
     let publisher = ReportPublisher::open(&node, &rep).expect("report service");
     // A subscriber on /crossing/report, as a dashboard would have.

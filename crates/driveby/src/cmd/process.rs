@@ -138,6 +138,14 @@ struct Hooks<'a> {
     writer: &'a StoreWriter,
     watchdog: Option<Duration>,
     last_ping: Instant,
+    /// Logged (and READY sent) when the subscriptions are first open.
+    ready: Option<ReadyInfo>,
+}
+
+struct ReadyInfo {
+    bridges: usize,
+    db: String,
+    accel: String,
 }
 
 impl LiveHooks for Hooks<'_> {
@@ -180,6 +188,24 @@ impl LiveHooks for Hooks<'_> {
             missing_samples = stats.missing_samples,
             "no input from acquisition; crossings in flight ended as data gaps, re-attaching"
         );
+    }
+
+    fn attached(&mut self, stats: &LiveStats) {
+        match self.ready.take() {
+            Some(r) => {
+                tracing::info!(
+                    bridges = r.bridges,
+                    db = %r.db,
+                    accel = %r.accel,
+                    "driveby process ready"
+                );
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
+            }
+            None => tracing::info!(
+                input_gaps = stats.input_gaps,
+                "re-attached to the acquisition services"
+            ),
+        }
     }
 }
 
@@ -231,14 +257,12 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
         writer: &writer,
         watchdog: sd_notify::watchdog_enabled(),
         last_ping: Instant::now(),
+        ready: Some(ReadyInfo {
+            bridges: bridges.bridges.len(),
+            db: db.display().to_string(),
+            accel: ice.accel.service.clone(),
+        }),
     };
-    tracing::info!(
-        bridges = bridges.bridges.len(),
-        db = %db.display(),
-        accel = %ice.accel.service,
-        "driveby process ready"
-    );
-    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
     let tick = hooks.watchdog.map_or(Duration::from_millis(500), |w| {
         (w / 4).min(Duration::from_millis(500))
     });

@@ -1,0 +1,309 @@
+//! The processor's three performance claims, measured and printed (no assertions on time):
+//!
+//! 1. offline `analyze` of a one-hour recording (two axles at 1 kHz, GNSS and speed at
+//!    10 Hz, six simulated crossings) through `recording::feed_bytes` / `feed_file`, as a
+//!    factor of real time;
+//! 2. the live processor's CPU time per second of real-rate data: the state machine alone
+//!    (the hour, typed messages) and the whole live loop receiving through iceoryx2 from a
+//!    publisher pacing the stream in real time (CPU of the processing thread from
+//!    `/proc/thread-self/schedstat`);
+//! 3. report latency: from the moment the last data of a crossing's window was published to
+//!    the `CrossingReport` being emitted (live, through iceoryx2), and the push that closes
+//!    the window in the state machine.
+//!
+//! `cargo bench -p driveby-process --bench throughput`; `DRIVEBY_BENCH_LIVE_BLOCKS` (default 9,
+//! 6.4 s each) sets the length of the real-time run.
+
+mod route;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use driveby_process::live::{self, LiveHooks, LiveStats};
+use driveby_process::processor::{Output, Processor};
+use driveby_process::recording::{feed_bytes, feed_file};
+use driveby_process::report::CrossingReport;
+use driveby_process::testing::publisher::{SimPublisher, unique_services};
+use driveby_process::testing::{McapSink, Msg, T0_NS, demo_bridge};
+use driveby_wire::config::{ProcessConfig, TrailerConfig};
+use route::Route;
+
+/// CPU time of the calling thread, ns.
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+fn reports(outs: Vec<Output>, into: &mut Vec<CrossingReport>) -> bool {
+    let before = into.len();
+    into.extend(outs.into_iter().filter_map(|o| match o {
+        Output::Report(r) => Some(*r),
+        _ => None,
+    }));
+    into.len() > before
+}
+
+fn summary(rs: &[CrossingReport]) -> String {
+    let complete = rs.iter().filter(|r| r.complete).count();
+    format!("{} reports, {complete} complete", rs.len())
+}
+
+fn push(p: &mut Processor, m: &Msg) {
+    match m {
+        Msg::Accel(a) => p.push_accel(a.axle, a.t_ns, a.rate_hz, &a.samples_mps2),
+        Msg::Gnss(g) => p.push_fix(&driveby_process::detector::Fix {
+            t_ns: g.t_ns,
+            lat_deg: g.lat_deg,
+            lon_deg: g.lon_deg,
+            speed_mps: g.speed_mps,
+            heading_deg: g.heading_deg,
+            fix_type: g.fix,
+        }),
+        Msg::Speed(s) => p.push_speed(s.t_ns, s.speed_mps),
+        Msg::Truth(_) => {}
+    }
+}
+
+fn main() {
+    let bridge = demo_bridge();
+    let bridges = vec![bridge.clone()];
+    let trailer = TrailerConfig::default();
+    let cfg = ProcessConfig::default();
+    let t = Instant::now();
+    let sims = route::crossings();
+    println!(
+        "simulated {} crossings in {:.3} s",
+        sims.len(),
+        t.elapsed().as_secs_f64()
+    );
+
+    // --- 1. analyze, one hour --------------------------------------------------------------
+    let hour_blocks = 3600 * 1000 / route::BLOCK + 1;
+    let crossing_blocks = [40, 134, 228, 322, 416, 510];
+    let new_hour = || Route::new(hour_blocks, &crossing_blocks, &sims, &bridge, &trailer);
+    let mut hour = new_hour();
+    let t = Instant::now();
+    let mut sink = McapSink::new(std::io::Cursor::new(Vec::new()));
+    hour.for_each_block(|msgs| msgs.iter().for_each(|m| sink.write(m)));
+    let bytes = sink.finish().into_inner();
+    println!(
+        "\n[1] analyze: generated {:.0} s of stream with {} crossings as a {:.1} MB MCAP in {:.1} s",
+        hour.seconds(),
+        hour.crossing_count(),
+        bytes.len() as f64 / 1e6,
+        t.elapsed().as_secs_f64()
+    );
+    let mut times = Vec::new();
+    for _ in 0..3 {
+        let t = Instant::now();
+        let mut p = Processor::new(&bridges, &trailer, &cfg);
+        let s = feed_bytes(&bytes, "hour.mcap", &mut p).expect("readable");
+        p.finish();
+        let mut rs = Vec::new();
+        reports(p.take_outputs(), &mut rs);
+        let el = t.elapsed().as_secs_f64();
+        println!(
+            "    feed_bytes: {} messages, {}: {el:.3} s = {:.0}x real time",
+            s.messages,
+            summary(&rs),
+            hour.seconds() / el
+        );
+        times.push(el);
+    }
+    let dir = std::env::temp_dir().join(format!("driveby-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("hour.mcap");
+    std::fs::write(&path, &bytes).expect("write recording");
+    drop(bytes);
+    let t = Instant::now();
+    let mut p = Processor::new(&bridges, &trailer, &cfg);
+    feed_file(&path, &mut p).expect("readable");
+    p.finish();
+    let el = t.elapsed().as_secs_f64();
+    let mut rs = Vec::new();
+    reports(p.take_outputs(), &mut rs);
+    let _ = std::fs::remove_dir_all(&dir);
+    times.sort_by(f64::total_cmp);
+    println!(
+        "    feed_file (temp file): {}: {el:.3} s = {:.0}x real time",
+        summary(&rs),
+        hour.seconds() / el
+    );
+    println!(
+        "RESULT analyze one hour: best {:.3} s = {:.0}x real time (target >= 1000x)",
+        times[0],
+        hour.seconds() / times[0]
+    );
+
+    // --- 2a/3a. the state machine alone over the hour -------------------------------------
+    let mut hour = new_hour();
+    let mut p = Processor::new(&bridges, &trailer, &cfg);
+    let mut busy = Duration::ZERO;
+    let mut closing = Vec::new();
+    let mut rs = Vec::new();
+    hour.for_each_block(|msgs| {
+        for m in msgs {
+            let t = Instant::now();
+            push(&mut p, m);
+            let outs = p.take_outputs();
+            let el = t.elapsed();
+            busy += el;
+            if reports(outs, &mut rs) {
+                closing.push(el);
+            }
+        }
+    });
+    let pct = 100.0 * busy.as_secs_f64() / hour.seconds();
+    let worst = closing.iter().max().copied().unwrap_or_default();
+    println!(
+        "\n[2a] state machine over the hour (typed messages): {}, {:.3} s busy = {pct:.5} % of one core",
+        summary(&rs),
+        busy.as_secs_f64()
+    );
+    println!(
+        "[3a] push that closes a window -> report out: worst {:.2} ms over {} crossings",
+        worst.as_secs_f64() * 1e3,
+        closing.len()
+    );
+
+    // --- 2b/3b. live, real rate, through iceoryx2 -----------------------------------------
+    let blocks = std::env::var("DRIVEBY_BENCH_LIVE_BLOCKS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(9u64);
+    let crossing_blocks: Vec<u64> = (1..blocks).step_by(2).collect();
+    let route = Route::new(blocks, &crossing_blocks, &sims, &bridge, &trailer);
+    live_real_rate(route, &bridges, &trailer, &cfg);
+}
+
+/// What the publisher sent when: `(stream kind, stream time covered up to, wall time)`.
+type Sent = Vec<(u8, u64, Instant)>;
+
+struct Hooks {
+    done: Arc<AtomicBool>,
+    reports: Vec<(CrossingReport, Instant)>,
+}
+
+impl LiveHooks for Hooks {
+    fn output(&mut self, output: &Output, _stats: &LiveStats) {
+        if let Output::Report(r) = output {
+            self.reports.push(((**r).clone(), Instant::now()));
+        }
+    }
+    fn tick(&mut self, _stats: &LiveStats) -> bool {
+        !self.done.load(Ordering::Relaxed)
+    }
+    fn input_gap(&mut self, _silent_s: f64, _stats: &LiveStats) {}
+}
+
+fn live_real_rate(
+    mut route: Route,
+    bridges: &[driveby_wire::config::BridgeEntry],
+    trailer: &TrailerConfig,
+    cfg: &ProcessConfig,
+) {
+    let (ice, _) = unique_services("bench");
+    let done = Arc::new(AtomicBool::new(false));
+    let (ice2, done2) = (ice.clone(), Arc::clone(&done));
+    let (bridges, trailer, cfg2) = (bridges.to_vec(), trailer.clone(), cfg.clone());
+    let seconds = route.seconds();
+    let processing = std::thread::spawn(move || {
+        let node = live::create_node("driveby-process-bench").expect("node");
+        let mut p = Processor::new(&bridges, &trailer, &cfg2);
+        let mut hooks = Hooks {
+            done: done2,
+            reports: Vec::new(),
+        };
+        let (cpu0, wall0) = (thread_cpu_ns(), Instant::now());
+        live::run(
+            &node,
+            &ice2,
+            Duration::from_secs(5),
+            Duration::from_millis(100),
+            &mut p,
+            &mut hooks,
+        )
+        .expect("live loop");
+        let (cpu, wall) = (thread_cpu_ns() - cpu0, wall0.elapsed());
+        (hooks.reports, cpu, wall)
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let publisher = SimPublisher::new(&ice, "driveby-acquire-bench");
+    let sent: Arc<Mutex<Sent>> = Arc::default();
+    let start = Instant::now();
+    route.for_each_block(|msgs| {
+        // Published when complete: a batch after its last sample, a fix at its time.
+        let mut by_avail: Vec<(u64, &Msg)> = msgs
+            .iter()
+            .map(|m| match m {
+                Msg::Accel(a) => (a.t_ns + a.samples_mps2.len() as u64 * 1_000_000, m),
+                _ => (m.t_ns(), m),
+            })
+            .collect();
+        by_avail.sort_by_key(|&(t, _)| t);
+        for (avail, m) in by_avail {
+            let due = start + Duration::from_nanos(avail - T0_NS);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            publisher.send(m);
+            let kind = match m {
+                Msg::Accel(a) => a.axle.code(),
+                Msg::Gnss(_) => 10,
+                Msg::Speed(_) => 11,
+                Msg::Truth(_) => continue,
+            };
+            sent.lock()
+                .expect("lock")
+                .push((kind, avail, Instant::now()));
+        }
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    done.store(true, Ordering::Relaxed);
+    let (reports, cpu_ns, wall) = processing.join().expect("processing thread");
+    drop(publisher);
+    let sent = sent.lock().expect("lock");
+    let pct = 100.0 * cpu_ns as f64 / wall.as_nanos() as f64;
+    println!(
+        "\n[2b] live through iceoryx2 at the real rate: {seconds:.1} s of stream in {:.1} s wall, \
+         {} reports ({} complete); processing thread CPU {:.1} ms = {pct:.3} % of one core",
+        wall.as_secs_f64(),
+        reports.len(),
+        reports.iter().filter(|(r, _)| r.complete).count(),
+        cpu_ns as f64 / 1e6
+    );
+    let after_ns = (cfg.analysis.margin_after_s * 1e9) as u64;
+    let first_covering = |kinds: &[u8], end: u64| {
+        sent.iter()
+            .filter(|(k, t, _)| kinds.contains(k) && *t >= end)
+            .map(|&(_, _, w)| w)
+            .min()
+    };
+    let mut worst = 0.0f64;
+    for (r, at) in reports.iter().filter(|(r, _)| r.complete) {
+        let w1 = r.t_exit_ns + after_ns;
+        let front = driveby_wire::axle::Axle::Front.code();
+        let rear = driveby_wire::axle::Axle::Rear.code();
+        let closed = [
+            first_covering(&[front], w1),
+            first_covering(&[rear], w1),
+            first_covering(&[10, 11], w1),
+        ]
+        .into_iter()
+        .max()
+        .flatten();
+        let Some(closed) = closed else { continue };
+        let ms = at.saturating_duration_since(closed).as_secs_f64() * 1e3;
+        worst = worst.max(ms);
+        println!(
+            "    crossing at {:.1} s: window closed -> report emitted {ms:.2} ms",
+            (r.t_enter_ns - T0_NS) as f64 / 1e9
+        );
+    }
+    println!(
+        "RESULT live CPU: {pct:.3} % of one core (target < 2 %); report latency: worst {worst:.2} ms (target < 50 ms)"
+    );
+}
