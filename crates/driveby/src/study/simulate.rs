@@ -1,0 +1,214 @@
+//! One case of the study: simulate the crossing, run the signal chain on the sensor axles, the
+//! single axles and the bridge mid-span, and keep only the small outputs (peaks, spectra, the
+//! displacement traces of Fig. 3), so hundreds of cases fit in memory.
+
+use anyhow::{Context, Result};
+use driveby_vbi::noise::{add_noise, std_dev};
+use driveby_vbi::{
+    BridgeConfig, Crack, Damping, IsoSynthesis, NoiseConfig, RoadConfig, Scenario, SolverSettings,
+    SpeedProfile, VehicleConfig,
+};
+
+use super::analysis::{
+    KeptSpectrum, PeakReading, SensorPair, band_for, on_deck, read_peak, spectrum,
+};
+use super::cases::{Case, NOISE_PERCENT};
+
+/// Bridge displacement under the two sensor axles against position on the deck (Fig. 3).
+#[derive(Debug, Clone)]
+pub struct Displacement {
+    /// Deck position of the front axle's samples, m.
+    pub x_front_m: Vec<f64>,
+    pub front_m: Vec<f64>,
+    /// Deck position of the rear axle's samples (and of the difference), m.
+    pub x_rear_m: Vec<f64>,
+    pub rear_m: Vec<f64>,
+    /// rear(x) - front(x): each axle's excitation at the same deck point.
+    pub diff_m: Vec<f64>,
+}
+
+/// The four spectra of Fig. 10.
+#[derive(Debug, Clone)]
+pub struct Spectra {
+    pub diff: KeptSpectrum,
+    pub front: KeptSpectrum,
+    pub rear: KeptSpectrum,
+    pub midspan: KeptSpectrum,
+}
+
+/// What the study keeps of one case.
+#[derive(Debug, Clone)]
+pub struct CaseOutput {
+    pub case: Case,
+    /// First natural frequency of this (possibly cracked) bridge, Hz.
+    pub f1_hz: f64,
+    pub window_samples: usize,
+    pub diff: PeakReading,
+    pub front: PeakReading,
+    pub rear: PeakReading,
+    pub midspan: PeakReading,
+    /// Difference-signal peaks with [`NOISE_PERCENT`] noise, one per realisation.
+    pub noisy_diff: Vec<PeakReading>,
+    /// Density of the added noise in the difference, (m/s^2)^2/Hz: white, 2 (s_f^2 + s_r^2) / fs.
+    pub noise_floor_psd: f64,
+    pub spectra: Option<Spectra>,
+    pub displacement: Option<Displacement>,
+}
+
+fn scenario(case: &Case) -> Scenario {
+    let mut bridge = BridgeConfig::for_span(case.span_m);
+    bridge.damping = Damping {
+        model: case.damping_model,
+        ratio_percent: case.damping_percent,
+    };
+    if case.crack_delta > 0.0 {
+        bridge.cracks.push(Crack::paper(case.crack_delta));
+    }
+    Scenario {
+        seed: case.road_seed,
+        bridge,
+        vehicle: VehicleConfig {
+            preset: None,
+            model: Some(case.model.clone()),
+        },
+        road: RoadConfig {
+            class: case.road,
+            approach_m: case.approach_m,
+            seed: Some(case.road_seed),
+            synthesis: IsoSynthesis {
+                n_max_cycle_per_m: case.road_n_max_cycle_per_m,
+                ..IsoSynthesis::default()
+            },
+            ..RoadConfig::default()
+        },
+        motion: SpeedProfile::constant(case.speed_mps),
+        solver: SolverSettings {
+            settle_s: case.settle_s,
+            ..SolverSettings::default()
+        },
+        noise: NoiseConfig::default(),
+    }
+}
+
+/// Simulates and analyses one case.
+pub fn run_case(case: &Case, noise_seed: u64) -> Result<CaseOutput> {
+    let sim = scenario(case)
+        .simulate(None)
+        .with_context(|| format!("simulating {}", case.key()))?;
+    let crossing = &sim.crossing;
+    let f1_hz = *sim
+        .bridge
+        .frequencies_hz()
+        .first()
+        .context("the bridge has no mode")?;
+    let [a, b] = sim
+        .vehicle
+        .sensor_axles
+        .context("the vehicle names no sensor axles")?;
+    let (fi, ri) = (a - 1, b - 1);
+    let spacing_m = sim
+        .vehicle
+        .sensor_spacing_m()
+        .context("sensor axle spacing")?;
+    let offsets = &crossing.axle_offsets_m;
+    let rear_window = on_deck(crossing, offsets[ri])?;
+    let front_window = on_deck(crossing, offsets[fi])?;
+    let fs_hz = crossing.fs_hz();
+    let band = band_for(f1_hz)?;
+    let (front_acc, rear_acc) = (
+        &crossing.axles[fi].accel_mps2,
+        &crossing.axles[ri].accel_mps2,
+    );
+    let pair = SensorPair {
+        front: front_acc,
+        rear: rear_acc,
+        spacing_m,
+        speed_mps: case.speed_mps,
+        fs_hz,
+        window: rear_window.clone(),
+    };
+    let diff_spec = spectrum(&pair.difference()?, fs_hz)?;
+    let front_spec = spectrum(&front_acc[front_window.clone()], fs_hz)?;
+    let rear_spec = spectrum(&rear_acc[rear_window.clone()], fs_hz)?;
+    let mid_spec = spectrum(&crossing.midspan_accel_mps2[rear_window.clone()], fs_hz)?;
+
+    let mut noisy_diff = Vec::with_capacity(case.noise_realisations);
+    for r in 0..case.noise_realisations as u64 {
+        let mut front = front_acc.clone();
+        let mut rear = rear_acc.clone();
+        let seed = noise_seed.wrapping_add(2 * r);
+        add_noise(&mut front, NOISE_PERCENT, seed).context("adding noise")?;
+        add_noise(&mut rear, NOISE_PERCENT, seed.wrapping_add(1)).context("adding noise")?;
+        let noisy = SensorPair {
+            front: &front,
+            rear: &rear,
+            window: rear_window.clone(),
+            ..pair
+        };
+        noisy_diff.push(read_peak(&spectrum(&noisy.difference()?, fs_hz)?, band)?);
+    }
+
+    let spectra = case.keep_spectra.then(|| Spectra {
+        diff: KeptSpectrum::of(&diff_spec),
+        front: KeptSpectrum::of(&front_spec),
+        rear: KeptSpectrum::of(&rear_spec),
+        midspan: KeptSpectrum::of(&mid_spec),
+    });
+    let displacement = if case.keep_displacement {
+        Some(displacement(crossing, fi, ri, spacing_m, case.speed_mps)?)
+    } else {
+        None
+    };
+    Ok(CaseOutput {
+        case: case.clone(),
+        f1_hz,
+        window_samples: rear_window.len(),
+        diff: read_peak(&diff_spec, band)?,
+        front: read_peak(&front_spec, band)?,
+        rear: read_peak(&rear_spec, band)?,
+        midspan: read_peak(&mid_spec, band)?,
+        noisy_diff,
+        noise_floor_psd: {
+            let sf = NOISE_PERCENT / 100.0 * std_dev(front_acc);
+            let sr = NOISE_PERCENT / 100.0 * std_dev(rear_acc);
+            2.0 * (sf * sf + sr * sr) / fs_hz
+        },
+        spectra,
+        displacement,
+    })
+}
+
+fn displacement(
+    crossing: &driveby_vbi::Crossing,
+    fi: usize,
+    ri: usize,
+    spacing_m: f64,
+    speed_mps: f64,
+) -> Result<Displacement> {
+    let offsets = &crossing.axle_offsets_m;
+    let fw = on_deck(crossing, offsets[fi])?;
+    let rw = on_deck(crossing, offsets[ri])?;
+    let front_all = &crossing.axles[fi].bridge_defl_m;
+    let rear_all = &crossing.axles[ri].bridge_defl_m;
+    let pair = SensorPair {
+        front: front_all,
+        rear: rear_all,
+        spacing_m,
+        speed_mps,
+        fs_hz: crossing.fs_hz(),
+        window: rw.clone(),
+    };
+    let x = |w: &std::ops::Range<usize>, off: f64| -> Vec<f64> {
+        crossing.x_front_m[w.clone()]
+            .iter()
+            .map(|x| x - off)
+            .collect()
+    };
+    Ok(Displacement {
+        x_front_m: x(&fw, offsets[fi]),
+        front_m: front_all[fw].to_vec(),
+        x_rear_m: x(&rw, offsets[ri]),
+        rear_m: rear_all[rw].to_vec(),
+        diff_m: pair.difference()?,
+    })
+}
