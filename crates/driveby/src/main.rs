@@ -22,6 +22,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The whole chain on the built-in simulator: ten crossings, damping 2 % then 5 %.
+    Demo(cmd::demo::DemoArgs),
     /// Print the bridge's first natural frequencies.
     Modal(cmd::modal::ModalArgs),
     /// Simulate one crossing with the built-in vehicle-bridge interaction model.
@@ -43,6 +45,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(args) => cmd::demo::run(&args),
         Command::Modal(args) => cmd::modal::run(&args),
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Acquire(args) => cmd::acquire::run(&args),

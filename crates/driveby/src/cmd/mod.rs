@@ -2,6 +2,7 @@
 
 pub mod acquire;
 pub mod analyze;
+pub mod demo;
 pub mod modal;
 pub mod process;
 pub mod recover;

@@ -75,17 +75,29 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         );
     }
     let Some(out) = &args.out else { return Ok(()) };
+    write_plots(&store, &args.bridge, &rows, out, args.crossing)
+}
+
+/// Writes the trend plot and the PSD plot of crossing `crossing` (the latest complete one when
+/// absent) into `out`, printing where they went.
+pub fn write_plots(
+    store: &Store,
+    bridge: &str,
+    rows: &[HistoryRow],
+    out: &Path,
+    crossing: Option<i64>,
+) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let _ = register_font("sans-serif", FontStyle::Normal, FONT_BYTES);
     let band = store
         .baselines()?
         .into_iter()
-        .find(|b| b.bridge_id == args.bridge)
+        .find(|b| b.bridge_id == bridge)
         .and_then(|b| b.band());
-    let trend = out.join(format!("{}-trend.png", args.bridge));
-    trend_plot(&trend, &args.bridge, &rows, band)?;
+    let trend = out.join(format!("{}-trend.png", bridge));
+    trend_plot(&trend, bridge, rows, band)?;
     println!("trend plot: {}", trend.display());
-    let id = args.crossing.or_else(|| {
+    let id = crossing.or_else(|| {
         rows.iter()
             .rev()
             .find(|r| r.complete && r.peak_psd.is_some())
@@ -98,7 +110,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         let Some(psd) = report.psd else {
             bail!("crossing {id} has no PSD (incomplete crossing)");
         };
-        let path = out.join(format!("{}-psd-{id}.png", args.bridge));
+        let path = out.join(format!("{}-psd-{id}.png", bridge));
         let points: Vec<(f64, f64)> = psd
             .density
             .iter()
@@ -111,7 +123,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             .map(|i| (i.band.lo_hz, i.band.hi_hz));
         psd_plot(
             &path,
-            &format!("{} crossing {id}: difference PSD", args.bridge),
+            &format!("{} crossing {id}: difference PSD", bridge),
             &points,
             band,
         )?;

@@ -1,0 +1,262 @@
+//! `driveby demo`: the whole onboard chain on one machine with no hardware. The built-in
+//! simulator acts as the virtual sensor inside the acquisition daemon, which streams through
+//! iceoryx2 to the live processor; the route crosses the demo bridge ten times while its damping
+//! steps from 2 % to 5 %. Prints the crossings (true damping beside the measured indicators) and
+//! where the plots, recordings and database are, and leaves no shared-memory residue.
+
+use std::collections::BTreeSet;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex, mpsc};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use driveby_process::store::{HistoryRow, Store};
+
+use crate::cmd::report;
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Where the database, recordings, logs and plots go.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// The firmware-config folder (process.toml, bridges.toml, demo/route.toml ...).
+    #[arg(long, default_value = "firmware-config")]
+    pub config_dir: PathBuf,
+    /// Stream at the recorded rate instead of as fast as possible.
+    #[arg(long)]
+    pub realtime: bool,
+}
+
+const BRIDGE_ID: &str = "demo-15m";
+/// True damping of each crossing of firmware-config/demo/route.toml, in order.
+const ROUTE_DAMPING_PERCENT: [f64; 10] = [2.0, 2.0, 2.0, 2.0, 2.0, 5.0, 5.0, 5.0, 5.0, 5.0];
+
+pub fn run(args: &DemoArgs) -> Result<()> {
+    let cfg = &args.config_dir;
+    let route = cfg.join("demo/route.toml");
+    for needed in [cfg.join("process.toml"), route.clone()] {
+        if !needed.is_file() {
+            bail!(
+                "missing {}: run the demo from the repository root or pass --config-dir",
+                needed.display()
+            );
+        }
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let db = args.out.join("demo.sqlite");
+    for stale in ["demo.sqlite", "demo.sqlite-wal", "demo.sqlite-shm"] {
+        let _ = std::fs::remove_file(args.out.join(stale));
+    }
+    let record = args.out.join("recordings");
+    let _ = std::fs::remove_dir_all(&record);
+    let exe = std::env::current_exe().context("locating the driveby binary")?;
+    let shm_before = ipc_files();
+    let started = Instant::now();
+
+    println!("driveby demo: simulator -> acquisition daemon -> iceoryx2 -> processor");
+    let (mut processor, ready) = spawn_logged(
+        Command::new(&exe)
+            .args(["process", "--log-format", "json", "--config"])
+            .arg(cfg.join("process.toml"))
+            .arg("--db")
+            .arg(&db),
+        &args.out.join("process.log"),
+        "driveby process ready",
+    )?;
+    if ready.recv_timeout(Duration::from_secs(30)).is_err() {
+        terminate(&mut processor);
+        bail!(
+            "the processor did not become ready within 30 s; see {}",
+            args.out.join("process.log").display()
+        );
+    }
+    let mut acquire = Command::new(&exe);
+    acquire
+        .args(["acquire", "--log", "json", "--source"])
+        .arg(format!("sim:{}", route.display()))
+        .arg("--bridges")
+        .arg(cfg.join("bridges.toml"))
+        .arg("--record")
+        .arg(&record)
+        .arg(if args.realtime {
+            "--realtime"
+        } else {
+            "--fast"
+        });
+    let (mut daemon, _) = spawn_logged(&mut acquire, &args.out.join("acquire.log"), "")?;
+    let status = daemon
+        .wait()
+        .context("waiting for the acquisition daemon")?;
+    if !status.success() {
+        terminate(&mut processor);
+        bail!(
+            "the acquisition daemon failed ({status}); see {}",
+            args.out.join("acquire.log").display()
+        );
+    }
+    let rows = wait_for_crossings(&db, ROUTE_DAMPING_PERCENT.len(), Duration::from_secs(60));
+    let exit = terminate(&mut processor);
+    let rows = match rows {
+        Ok(rows) => rows,
+        Err(e) => bail!("{e:#}; see {}", args.out.join("process.log").display()),
+    };
+    print_table(&rows);
+    println!();
+    let plots = args.out.join("report");
+    let store = Store::open(&db).with_context(|| format!("opening {}", db.display()))?;
+    report::write_plots(&store, BRIDGE_ID, &rows, &plots, None)?;
+    let residue: Vec<String> = ipc_files().difference(&shm_before).cloned().collect();
+    println!();
+    println!("database:   {}", db.display());
+    println!("recordings: {}", record.display());
+    println!("plots:      {}", plots.display());
+    println!(
+        "logs:       {} and {}",
+        args.out.join("acquire.log").display(),
+        args.out.join("process.log").display()
+    );
+    println!(
+        "processor exit: {}; shared-memory residue: {}; {:.1} s in all",
+        exit.map_or("unknown".to_string(), |s| s.to_string()),
+        if residue.is_empty() {
+            "none".to_string()
+        } else {
+            residue.join(", ")
+        },
+        started.elapsed().as_secs_f64()
+    );
+    if !residue.is_empty() {
+        bail!("iceoryx2 files were left behind: {}", residue.join(", "));
+    }
+    Ok(())
+}
+
+/// Starts a child whose stdout and stderr go to `log`; the receiver fires once a line
+/// containing `ready_marker` appears on either (never, for an empty marker).
+fn spawn_logged(
+    cmd: &mut Command,
+    log: &Path,
+    ready_marker: &str,
+) -> Result<(Child, mpsc::Receiver<()>)> {
+    let file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let sink = Arc::new(Mutex::new(file));
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting {cmd:?}"))?;
+    let (tx, rx) = mpsc::channel();
+    let streams: [Option<Box<dyn std::io::Read + Send>>; 2] = [
+        child
+            .stdout
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+        child
+            .stderr
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+    ];
+    for stream in streams.into_iter().flatten() {
+        let (tx, sink, marker) = (tx.clone(), Arc::clone(&sink), ready_marker.to_string());
+        std::thread::spawn(move || {
+            for line in BufReader::new(stream).lines().map_while(|l| l.ok()) {
+                if let Ok(mut f) = sink.lock() {
+                    let _ = writeln!(f, "{line}");
+                }
+                if !marker.is_empty() && line.contains(&marker) {
+                    let _ = tx.send(());
+                }
+            }
+        });
+    }
+    Ok((child, rx))
+}
+
+/// Polls the results store until `count` crossings are in it.
+fn wait_for_crossings(db: &Path, count: usize, timeout: Duration) -> Result<Vec<HistoryRow>> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let rows = Store::open(db)
+            .and_then(|s| s.history(BRIDGE_ID))
+            .unwrap_or_default();
+        if rows.len() >= count {
+            return Ok(rows);
+        }
+        if Instant::now() > deadline {
+            bail!(
+                "the processor reported {} of {count} crossings within {timeout:?}",
+                rows.len()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// SIGTERM and wait, so the processor finishes its store and leaves iceoryx2 cleanly.
+fn terminate(child: &mut Child) -> Option<std::process::ExitStatus> {
+    let _ = Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(status);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    child.wait().ok()
+}
+
+fn print_table(rows: &[HistoryRow]) {
+    println!();
+    println!(" #  true damping  speed    peak f    peak PSD       band power     shift    alarm");
+    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]    [(m/s2)2]    [log10]");
+    for (i, r) in rows.iter().enumerate() {
+        let truth = ROUTE_DAMPING_PERCENT.get(i).copied().unwrap_or(f64::NAN);
+        let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+        let sci = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3e}"));
+        println!(
+            "{:>2}  {:>8.1}    {:>7.2}  {:>7}   {:>12}   {:>12}   {:>7}   {}",
+            i + 1,
+            truth,
+            r.speed_mps,
+            opt(r.peak_freq_hz, 2),
+            sci(r.peak_psd),
+            sci(r.band_power),
+            opt(r.shift_log10, 3),
+            match r.warning {
+                Some(true) => "WARNING",
+                Some(false) => "-",
+                None =>
+                    if r.complete {
+                        "baseline"
+                    } else {
+                        "incomplete"
+                    },
+            }
+        );
+    }
+}
+
+/// iceoryx2's files in /dev/shm and /tmp/iceoryx2, to check that the demo leaves none.
+fn ipc_files() -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("iox2") || dir.ends_with("iceoryx2") {
+                out.insert(format!("{dir}/{name}"));
+            }
+        }
+    }
+    out
+}
