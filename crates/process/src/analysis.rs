@@ -191,13 +191,21 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     Ok(())
 }
 
+/// Largest relative difference between the two nodes' estimated sample rates that is still
+/// one stream: the clock model tracks up to 100 ppm of drift per node, and over a real bus its
+/// estimates differ by a few ppm even between identical nodes (seen over vcan: 5.5 ppm).
+const MAX_RATE_MISMATCH: f64 = 1e-3;
+
 /// Both axles on the front axle's grid over the time both cover: `(fs, t0_ns, front, rear)`.
+///
+/// The rear axle is resampled at the grid's times from its own clock (offset and rate), so two
+/// nodes whose clocks differ by a fraction of a sample or a few ppm line up exactly.
 fn common_grid(front: &AxleSeries, rear: &AxleSeries) -> Result<(f64, u64, Vec<f64>, Vec<f64>)> {
-    let fs = front.rate_hz;
-    if (rear.rate_hz - fs).abs() > 1e-6 * fs {
+    let (fs, fr) = (front.rate_hz, rear.rate_hz);
+    if !(fr > 0.0 && fs > 0.0) || (fr - fs).abs() > MAX_RATE_MISMATCH * fs {
         return Err(ProcessError::Window(format!(
-            "axle sample rates differ: {} Hz front, {} Hz rear",
-            fs, rear.rate_hz
+            "axle sample rates differ by more than {} ppm: {fs} Hz front, {fr} Hz rear",
+            MAX_RATE_MISMATCH * 1e6
         )));
     }
     let start = front.t0_ns.max(rear.t0_ns);
@@ -212,15 +220,19 @@ fn common_grid(front: &AxleSeries, rear: &AxleSeries) -> Result<(f64, u64, Vec<f
         .min(front.samples_mps2.len().saturating_sub(k0));
     let front_g = front.samples_mps2[k0..k0 + n].to_vec();
     let t0_ns = front.t0_ns + (k0 as f64 * 1e9 / fs).round() as u64;
-    // Rear sample index of each grid point; the nodes' clocks may be a fraction of a sample apart.
-    let offset = (t0_ns as f64 - rear.t0_ns as f64) * fs / 1e9;
+    // Rear sample index of each grid point, from the rear node's own clock; rates within 1 ppm
+    // are one rate (a shared clock), so the rear samples are used as they are.
+    let same_rate = (fr - fs).abs() <= 1e-6 * fs;
+    let fr = if same_rate { fs } else { fr };
+    let offset_s = (t0_ns as f64 - rear.t0_ns as f64) / 1e9;
+    let offset = offset_s * fr;
     let interp = SincInterpolator::new();
-    let near_integer = (offset - offset.round()).abs() < 1e-3;
+    let on_rear_samples = same_rate && (offset - offset.round()).abs() < 1e-3;
     let rear_g: Vec<f64> = (0..n)
         .map(|k| {
-            let idx = k as f64 + offset;
+            let idx = (offset_s + k as f64 / fs) * fr;
             let nearest = (idx.round().max(0.0) as usize).min(rear.samples_mps2.len() - 1);
-            if near_integer {
+            if on_rear_samples {
                 rear.samples_mps2[nearest]
             } else {
                 interp

@@ -190,7 +190,13 @@ impl Processor {
         if self.pending.is_empty() {
             return;
         }
+        // A window closes once every stream covers it. A stream that never does (a node or the
+        // speed source gone) must not hold it forever, but the streams arrive out of step when
+        // a recording is replayed as fast as possible (each service has its own buffer, up to
+        // tens of seconds apart), so the give-up is half the ring buffer, not the settle time:
+        // closing early would analyse with a speed track that was still on its way.
         let settle_ns = (self.config.buffer.settle_s * 1e9) as u64;
+        let give_up_ns = settle_ns.max((self.config.buffer.seconds * 0.5e9) as u64);
         let have = |b: Option<u64>, end: u64| b.is_some_and(|t| t >= end);
         let mut i = 0;
         while i < self.pending.len() {
@@ -198,7 +204,7 @@ impl Processor {
             let ready = (have(self.front.end_ns(), end)
                 && have(self.rear.end_ns(), end)
                 && (have(self.speed.end_ns(), end) || have(self.gnss_speed.end_ns(), end)))
-                || self.now_ns >= end + settle_ns;
+                || self.now_ns >= end + give_up_ns;
             if ready {
                 let ev = self.pending.remove(i);
                 self.report(&ev);
