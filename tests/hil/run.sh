@@ -28,7 +28,7 @@ target_dir="$(cargo metadata --format-version 1 --no-deps --manifest-path "$repo
 cp "$target_dir/release/driveby" "$share/bin/driveby"
 cp -r "$repo/firmware-config" "$share/firmware-config"
 cp -r "$repo/replay" "$share/replay" 2>/dev/null || true
-cp "$here"/scenarios/*.guest.sh "$share/scenarios/"
+cp "$here"/scenarios/*.guest.sh "$here"/scenarios/lib.sh "$share/scenarios/"
 scenarios=()
 for f in "$here"/scenarios/*.guest.sh; do
     scenarios+=("$(basename "$f" .guest.sh)")
@@ -59,6 +59,7 @@ else
     hil_vm_run "$work" "$share" "${HIL_VM_TIMEOUT_S:-900}" || true
 fi
 
+export DRIVEBY="$share/bin/driveby"
 passed=0
 failed=0
 for name in "${scenarios[@]}"; do

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Host part of 02-foreign-sender: /can/frames == the candump log; cantools decodes the capture
+# with our DBC to the values the daemon decoded.
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/../../.." && pwd)"
+python3 - "$OUT" "$repo/firmware-config/driveby.dbc" <<'PY'
+import glob, json, sys, pathlib
+import cantools
+from mcap.reader import make_reader
+out, dbc = pathlib.Path(sys.argv[1]), sys.argv[2]
+log = []
+for line in (out / "capture.log").read_text().splitlines():
+    _, iface, frame = line.split()
+    ident, data = frame.split("#")
+    log.append((int(ident, 16), len(ident) == 8, data.upper()))
+frames, accel = [], {"front": [], "rear": []}
+for path in sorted(glob.glob(str(out / "daemon" / "*.mcap"))):
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=["/can/frames", "/trailer/accel"]):
+            m = json.loads(message.data)
+            if channel.topic == "/can/frames":
+                frames.append((m["id"], m["extended"], m["data_hex"].upper()))
+            else:
+                accel[m["axle"]].extend(m["samples_mps2"])
+assert frames == log, f"/can/frames differs from the log: {len(frames)} vs {len(log)} frames"
+print(f"check: the daemon's /can/frames equals the candump log frame for frame ({len(log)} frames)")
+db = cantools.database.load_file(dbc)
+decoded = {0x110: [], 0x111: []}
+for ident, ext, data in log:
+    if ident in decoded:
+        values = db.decode_message(ident, bytes.fromhex(data))
+        decoded[ident].extend(values[k] for k in sorted(values) if k.startswith("Accel"))
+for ident, axle in ((0x110, "front"), (0x111, "rear")):
+    ours = accel[axle]
+    theirs = decoded[ident]
+    assert len(ours) == len(theirs), f"{axle}: {len(ours)} samples vs cantools {len(theirs)}"
+    worst = max(abs(a - b) for a, b in zip(ours, theirs))
+    assert worst < 1e-9, f"{axle}: worst difference {worst}"
+print(f"check: cantools decodes the capture with driveby.dbc to the daemon's samples "
+      f"({len(decoded[0x110])} + {len(decoded[0x111])} samples, exact)")
+PY

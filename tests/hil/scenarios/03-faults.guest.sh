@@ -1,0 +1,43 @@
+# Faults: wrong lengths, unknown ids, a burst far above the real rate with jumping counters, a
+# node that falls silent mid-crossing, and SIGTERM to the daemon mid-recording. Nothing may
+# crash; the host part checks the counts and that the recording holds every accepted frame.
+set -e
+. scenarios/lib.sh
+start_processor process
+# Health every second (the deployed 10 s would miss a short silence).
+sed 's/^interval_s = .*/interval_s = 1.0/' firmware-config/acquire.toml > firmware-config/acquire-hil.toml
+start_daemon daemon --config firmware-config/acquire-hil.toml
+# A clean crossing first, captured for the silent-node replay below.
+candump -L vcan0 > "$OUT/capture.log" &
+dump=$!
+sleep 0.3
+driveby simulate --can vcan0 --realtime --approach-m 40 --seed 7 > /dev/null
+sleep 0.3
+kill "$dump"
+wait_for "$OUT/process.log" '"message":"crossing"' 100
+echo "check: a clean crossing over vcan was reported"
+cansend vcan0 110#0102
+cansend vcan0 111#00000000
+cansend vcan0 7FF#DEADBEEF
+cansend vcan0 123#00
+cangen vcan0 -I 110 -L 8 -g 0 -n 3000
+kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
+echo "check: daemon and processor survive wrong lengths, unknown ids and a 3000-frame burst"
+# The rear node falls silent a third of the way into the next run, before the bridge, for
+# longer than the daemon's 2 s silence threshold.
+third=$(($(wc -l < "$OUT/capture.log") / 3))
+awk -v third="$third" 'NR <= third || $3 !~ /^111#/' "$OUT/capture.log" > "$OUT/silent.log"
+canplayer -I "$OUT/silent.log"
+sleep 2.5
+kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
+echo "check: daemon and processor survive a node falling silent mid-crossing"
+# SIGTERM to the daemon in the middle of a replay.
+canplayer -I "$OUT/capture.log" &
+player=$!
+sleep 1
+stop "$DAEMON_PID"
+wait "$player" || true
+echo "check: the daemon exited 0 on SIGTERM mid-recording"
+sleep 6
+stop "$PROC_PID"
+echo "check: the processor exited 0 on SIGTERM"
