@@ -36,6 +36,8 @@ enum Command {
     Process(cmd::process::ProcessArgs),
     /// Analyse MCAP recordings offline: one report per crossing.
     Analyze(cmd::analyze::AnalyzeArgs),
+    /// Replay MCAP recordings into a live processor (--to ipc).
+    Replay(cmd::replay::ReplayArgs),
     /// A bridge's crossing history from the results store, with trend and PSD plots.
     Report(cmd::report::ReportArgs),
     /// Run a simulation study and write its figures and report.
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Recover(args) => cmd::recover::run(&args),
         Command::Process(args) => cmd::process::run(&args),
         Command::Analyze(args) => cmd::analyze::run(&args),
+        Command::Replay(args) => cmd::replay::run(&args),
         Command::Report(args) => cmd::report::run(&args),
         Command::Study(args) => study::run(&args),
     };

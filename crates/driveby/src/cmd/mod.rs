@@ -6,6 +6,7 @@ pub mod demo;
 pub mod modal;
 pub mod process;
 pub mod recover;
+pub mod replay;
 pub mod report;
 pub mod sim_out;
 pub mod simulate;

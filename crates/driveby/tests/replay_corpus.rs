@@ -1,0 +1,438 @@
+//! The replay regression suite: every recording in replay/ against replay/manifest.toml.
+//!
+//! - Offline: `driveby analyze FILE --json` per file gives the expected number of crossings,
+//!   outcome, completeness and indicators within the manifest's tolerances, the truth damping
+//!   recorded in the file, and the physics the manifest names (peak PSD falling with damping).
+//! - Live: `driveby replay --to ipc` plays the files marked `live` into a running
+//!   `driveby process` (its own iceoryx2 service names, as in process_live.rs); its crossing
+//!   reports equal the offline ones within `live_rel`.
+
+use std::collections::BTreeMap;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use driveby_process::testing::publisher::unique_services;
+use driveby_process::testing::scratch;
+use driveby_wire::config::ServiceConfig;
+use serde::Deserialize;
+use serde_json::Value;
+
+#[derive(Debug, Deserialize)]
+struct Manifest {
+    tolerance: Tolerance,
+    physics: Vec<Physics>,
+    recording: Vec<Recording>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Tolerance {
+    rel: f64,
+    freq_abs_hz: f64,
+    speed_abs_mps: f64,
+    truth_speed_abs_mps: f64,
+    live_rel: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct Physics {
+    what: String,
+    indicator: String,
+    decreasing: Vec<String>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Recording {
+    file: String,
+    scenario: String,
+    live: bool,
+    truth: Truth,
+    expect: Expect,
+}
+
+#[derive(Debug, Deserialize)]
+struct Truth {
+    damping_percent: f64,
+    speed_mps: f64,
+    accel_mps2: f64,
+    on_bridge: bool,
+}
+
+#[derive(Debug, Deserialize)]
+struct Expect {
+    analyze_ok: bool,
+    crossings: usize,
+    #[serde(default)]
+    crossing: Vec<Crossing>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Crossing {
+    bridge_id: String,
+    complete: bool,
+    outcome: String,
+    speed_mps: f64,
+    peak_freq_hz: f64,
+    peak_psd: f64,
+    band_power: f64,
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn manifest() -> Manifest {
+    let path = root().join("replay/manifest.toml");
+    let text = std::fs::read_to_string(&path).expect("read replay/manifest.toml");
+    toml::from_str(&text).unwrap_or_else(|e| panic!("replay/manifest.toml: {e}"))
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key} in {v}"))
+}
+
+fn rel_close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs())
+}
+
+/// `driveby analyze FILE --json`: its reports and whether it exited 0.
+fn analyze(file: &str) -> (Vec<Value>, bool) {
+    let out = Command::new(env!("CARGO_BIN_EXE_driveby"))
+        .arg("analyze")
+        .arg(root().join("replay").join(file))
+        .arg("--json")
+        .output()
+        .expect("run driveby analyze");
+    let reports = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{file}: bad JSON ({e}): {l}")))
+        .collect();
+    (reports, out.status.success())
+}
+
+/// The manifest lines that would make `r` pass, for a deliberate update.
+fn as_manifest(r: &Value) -> String {
+    format!(
+        "bridge_id = {}\ncomplete = {}\noutcome = {}\nspeed_mps = {:?}\npeak_freq_hz = {:?}\n\
+         peak_psd = {:?}\nband_power = {:?}",
+        r["bridge_id"],
+        r["complete"],
+        r["outcome"],
+        num(r, "speed_mps"),
+        num(r, "peak_freq_hz"),
+        num(r, "peak_psd"),
+        num(r, "band_power")
+    )
+}
+
+/// Problems of one offline report against its expectation.
+fn check_crossing(rec: &Recording, e: &Crossing, r: &Value, tol: &Tolerance) -> Vec<String> {
+    let mut bad = Vec::new();
+    let mut want = |ok: bool, what: String| {
+        if !ok {
+            bad.push(what);
+        }
+    };
+    want(r["bridge_id"] == e.bridge_id.as_str(), "bridge_id".into());
+    want(r["complete"] == e.complete, "complete".into());
+    want(r["outcome"] == e.outcome.as_str(), "outcome".into());
+    let close = |key: &str, want: f64| rel_close(num(r, key), want, tol.rel);
+    want(close("peak_psd", e.peak_psd), "peak_psd".into());
+    want(close("band_power", e.band_power), "band_power".into());
+    want(
+        (num(r, "peak_freq_hz") - e.peak_freq_hz).abs() <= tol.freq_abs_hz,
+        "peak_freq_hz".into(),
+    );
+    want(
+        (num(r, "speed_mps") - e.speed_mps).abs() <= tol.speed_abs_mps,
+        "speed_mps".into(),
+    );
+    let truth_damping = r["truth_damping"].as_f64();
+    want(
+        truth_damping.is_some_and(|d| (100.0 * d - rec.truth.damping_percent).abs() < 1e-9),
+        format!("truth_damping {truth_damping:?} (the file's /sim/truth)"),
+    );
+    if rec.truth.accel_mps2 == 0.0 {
+        want(
+            (num(r, "speed_mps") - rec.truth.speed_mps).abs() <= tol.truth_speed_abs_mps,
+            "speed_mps against the simulated speed".into(),
+        );
+    }
+    bad
+}
+
+#[test]
+fn corpus_matches_manifest_offline_and_live() {
+    let started = Instant::now();
+    let m = manifest();
+    let tol = &m.tolerance;
+    let mut failures = Vec::new();
+    let mut offline: BTreeMap<String, Vec<Value>> = BTreeMap::new();
+    for rec in &m.recording {
+        assert!(
+            root().join("replay").join(&rec.scenario).exists(),
+            "{}: scenario {} missing",
+            rec.file,
+            rec.scenario
+        );
+        let (reports, ok) = analyze(&rec.file);
+        if ok != rec.expect.analyze_ok {
+            failures.push(format!("{}: analyze exit status ok = {ok}", rec.file));
+        }
+        if reports.len() != rec.expect.crossings || rec.expect.crossing.len() != reports.len() {
+            failures.push(format!(
+                "{}: {} crossings, manifest expects {} (lists {})",
+                rec.file,
+                reports.len(),
+                rec.expect.crossings,
+                rec.expect.crossing.len()
+            ));
+        }
+        if !rec.truth.on_bridge && !reports.is_empty() {
+            failures.push(format!("{}: off the bridge, yet a crossing", rec.file));
+        }
+        for (e, r) in rec.expect.crossing.iter().zip(&reports) {
+            let bad = check_crossing(rec, e, r, tol);
+            if !bad.is_empty() {
+                failures.push(format!(
+                    "{}: {} differ; measured:\n{}",
+                    rec.file,
+                    bad.join(", "),
+                    as_manifest(r)
+                ));
+            }
+        }
+        offline.insert(rec.file.clone(), reports);
+    }
+    for p in &m.physics {
+        let values: Vec<f64> = p
+            .decreasing
+            .iter()
+            .map(|f| {
+                let r = offline
+                    .get(f)
+                    .and_then(|v| v.first())
+                    .unwrap_or_else(|| panic!("physics check names {f}: no crossing"));
+                num(r, &p.indicator)
+            })
+            .collect();
+        if !values.windows(2).all(|w| w[0] > w[1]) {
+            failures.push(format!("physics: {} fails: {values:?}", p.what));
+        }
+    }
+    eprintln!(
+        "offline: {} recordings in {:.1} s",
+        m.recording.len(),
+        started.elapsed().as_secs_f64()
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+
+    let live_files: Vec<&Recording> = m.recording.iter().filter(|r| r.live).collect();
+    let live_started = Instant::now();
+    let live = replay_live(&live_files);
+    let expected: Vec<(&str, &Value)> = live_files
+        .iter()
+        .flat_map(|r| offline[&r.file].iter().map(|v| (r.file.as_str(), v)))
+        .collect();
+    assert_eq!(
+        live.len(),
+        expected.len(),
+        "live crossings: {live:#?}\noffline: {expected:#?}"
+    );
+    for ((file, off), on) in expected.iter().zip(&live) {
+        for key in ["bridge_id", "complete", "outcome"] {
+            assert_eq!(on[key], off[key], "{file}: live {key}: {on}");
+        }
+        for key in ["peak_psd", "band_power", "peak_freq_hz", "speed_mps"] {
+            let (a, b) = (num(on, key), num(off, key));
+            assert!(
+                rel_close(a, b, tol.live_rel),
+                "{file}: live {key} {a} against offline {b}"
+            );
+        }
+    }
+    eprintln!(
+        "live: {} recordings, {} crossings in {:.1} s",
+        live_files.len(),
+        live.len(),
+        live_started.elapsed().as_secs_f64()
+    );
+}
+
+fn service_toml(name: &str, s: &ServiceConfig) -> String {
+    format!(
+        "[{name}]\nservice = {:?}\nevent = {:?}\nsubscriber_max_buffer_size = {}\n\
+         history_size = {}\nmax_subscribers = {}\nmax_publishers = {}\n\n",
+        s.service,
+        s.event,
+        s.subscriber_max_buffer_size,
+        s.history_size,
+        s.max_subscribers,
+        s.max_publishers
+    )
+}
+
+/// A scratch folder with iceoryx2.toml (names unique to this test), process.toml for the
+/// processor and acquire.toml for the replay, beside copies of the committed config files.
+fn setup() -> (PathBuf, String) {
+    let dir = scratch("replay-corpus");
+    let firmware = root().join("firmware-config");
+    for f in ["bridges.toml", "trailer.toml", "driveby.dbc"] {
+        std::fs::copy(firmware.join(f), dir.join(f)).expect("copy config");
+    }
+    let (ice, report) = unique_services("replay");
+    let pid = std::process::id();
+    let mut text = format!("node_name = \"driveby-replay-{pid}\"\n\n");
+    for (name, s) in [
+        ("accel", &ice.accel),
+        ("gnss", &ice.gnss),
+        ("speed", &ice.speed),
+        ("health", &ice.health),
+    ] {
+        text += &service_toml(name, s);
+    }
+    std::fs::write(dir.join("iceoryx2.toml"), text).expect("write iceoryx2.toml");
+    let node_name = format!("driveby-process-replay-{pid}");
+    let process = format!(
+        "bridges = \"bridges.toml\"\ntrailer = \"trailer.toml\"\niceoryx2 = \"iceoryx2.toml\"\n\n\
+         [store]\npath = \"results.sqlite\"\n\n\
+         [service]\nnode_name = {node_name:?}\nservice = {:?}\nevent = {:?}\nstale_after_s = 5.0\n",
+        report.service, report.event
+    );
+    std::fs::write(dir.join("process.toml"), process).expect("write process.toml");
+    let acquire = std::fs::read_to_string(firmware.join("acquire.toml"))
+        .expect("read acquire.toml")
+        .replace("enabled = true", "enabled = false")
+        .replace("/var/lib/driveby/recordings", "recordings");
+    std::fs::write(dir.join("acquire.toml"), acquire).expect("write acquire.toml");
+    (dir, node_name)
+}
+
+/// JSON log lines of a child's stderr, one per message.
+fn lines_of(child: &mut Child) -> Receiver<String> {
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// The next event matching `pred` within `timeout`, or a panic with the log so far.
+fn wait_for(
+    lines: &Receiver<String>,
+    seen: &mut Vec<String>,
+    what: &str,
+    timeout: Duration,
+    pred: impl Fn(&Value) -> bool,
+) -> Value {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(line) => {
+                seen.push(line.clone());
+                let Ok(v) = serde_json::from_str::<Value>(&line) else {
+                    continue;
+                };
+                if pred(&v) {
+                    return v;
+                }
+            }
+            Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
+                panic!("no {what}; log so far:\n{}", seen.join("\n"))
+            }
+        }
+    }
+}
+
+/// Starts `driveby process`, replays the files into it and returns its crossing reports.
+fn replay_live(files: &[&Recording]) -> Vec<Value> {
+    let (dir, _node) = setup();
+    let mut processor = Command::new(env!("CARGO_BIN_EXE_driveby"))
+        .arg("process")
+        .arg("--config")
+        .arg(dir.join("process.toml"))
+        .args(["--log-format", "json"])
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start driveby process");
+    let p_lines = lines_of(&mut processor);
+    let mut seen = Vec::new();
+    wait_for(&p_lines, &mut seen, "ready", Duration::from_secs(20), |v| {
+        v["message"] == "driveby process ready"
+    });
+
+    let replay = Command::new(env!("CARGO_BIN_EXE_driveby"))
+        .arg("replay")
+        .args(files.iter().map(|r| root().join("replay").join(&r.file)))
+        .args(["--to", "ipc", "--log", "json"])
+        .arg("--config")
+        .arg(dir.join("acquire.toml"))
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("run driveby replay");
+    let log = String::from_utf8_lossy(&replay.stdout);
+    assert!(replay.status.success(), "driveby replay failed:\n{log}");
+    let finished: Value = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .find(|v| v["fields"]["message"] == "replay finished" || v["message"] == "replay finished")
+        .unwrap_or_else(|| panic!("no 'replay finished' line:\n{log}"));
+    let overruns = finished["fields"]["ipc_overruns"]
+        .as_u64()
+        .or(finished["ipc_overruns"].as_u64());
+    assert_eq!(overruns, Some(0), "the processor fell behind:\n{log}");
+
+    let want: usize = files.iter().map(|r| r.expect.crossings).sum();
+    let mut reports = Vec::new();
+    for _ in 0..want {
+        let v = wait_for(
+            &p_lines,
+            &mut seen,
+            "crossing",
+            Duration::from_secs(20),
+            |v| v["target"] == "driveby::crossing",
+        );
+        let report: Value = v["report"]
+            .as_str()
+            .and_then(|s| serde_json::from_str(s).ok())
+            .unwrap_or_else(|| panic!("no report in {v}"));
+        reports.push(report);
+    }
+    let ok = Command::new("kill")
+        .args(["-TERM", &processor.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(ok.success());
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = processor.try_wait().expect("wait") {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "no exit after SIGTERM");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "driveby process: {status}");
+    // No further crossing (the off-bridge file must not make one).
+    while let Ok(line) = p_lines.try_recv() {
+        assert!(
+            !line.contains("driveby::crossing"),
+            "extra crossing: {line}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    reports
+}
