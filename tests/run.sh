@@ -19,4 +19,7 @@ cargo test --workspace
 step "hardware-in-loop over vcan: tests/hil/run.sh"
 tests/hil/run.sh
 
+step "systemd units: systemd/verify.sh"
+systemd/verify.sh "$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')/release/driveby"
+
 step "all tests passed"
