@@ -201,10 +201,16 @@ impl Processor {
         let mut i = 0;
         while i < self.pending.len() {
             let (_, end) = window_ns(&self.pending[i], &self.config.analysis);
-            let ready = (have(self.front.end_ns(), end)
-                && have(self.rear.end_ns(), end)
-                && (have(self.speed.end_ns(), end) || have(self.gnss_speed.end_ns(), end)))
-                || self.now_ns >= end + give_up_ns;
+            // Every speed source that is streaming must cover the window: the analysis takes
+            // the wheel speed when it has it, so closing on GNSS alone would cut it short.
+            let speed_ok = match (self.speed.end_ns(), self.gnss_speed.end_ns()) {
+                (Some(wheel), Some(gnss)) => wheel >= end && gnss >= end,
+                (Some(only), None) | (None, Some(only)) => only >= end,
+                (None, None) => false,
+            };
+            let ready =
+                (have(self.front.end_ns(), end) && have(self.rear.end_ns(), end) && speed_ok)
+                    || self.now_ns >= end + give_up_ns;
             if ready {
                 let ev = self.pending.remove(i);
                 self.report(&ev);
