@@ -4,8 +4,8 @@
 set -e
 . scenarios/lib.sh
 start_processor process
-# Health every second (the deployed 10 s would miss a short silence).
-sed 's/^interval_s = .*/interval_s = 1.0/' firmware-config/acquire.toml > firmware-config/acquire-hil.toml
+# Health twice a second (the deployed 10 s would miss a short silence).
+sed 's/^interval_s = .*/interval_s = 0.5/' firmware-config/acquire.toml > firmware-config/acquire-hil.toml
 start_daemon daemon --config firmware-config/acquire-hil.toml
 # A clean crossing first, captured for the silent-node replay below.
 candump -L vcan0 > "$OUT/capture.log" &
@@ -23,10 +23,10 @@ cansend vcan0 123#00
 cangen vcan0 -I 110 -L 8 -g 0 -n 3000
 kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
 echo "check: daemon and processor survive wrong lengths, unknown ids and a 3000-frame burst"
-# The rear node falls silent a third of the way into the next run, before the bridge, for
-# longer than the daemon's 2 s silence threshold.
-third=$(($(wc -l < "$OUT/capture.log") / 3))
-awk -v third="$third" 'NR <= third || $3 !~ /^111#/' "$OUT/capture.log" > "$OUT/silent.log"
+# The rear node falls silent a fifth of the way into the next run, before the bridge, for
+# about 3.4 s: well past the daemon's 2 s silence threshold and several health reports.
+fifth=$(($(wc -l < "$OUT/capture.log") / 5))
+awk -v fifth="$fifth" 'NR <= fifth || $3 !~ /^111#/' "$OUT/capture.log" > "$OUT/silent.log"
 canplayer -I "$OUT/silent.log"
 sleep 2.5
 kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
