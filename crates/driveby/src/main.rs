@@ -3,6 +3,7 @@
 mod bridge_args;
 mod cmd;
 mod crossing_csv;
+mod detection;
 mod study;
 
 use std::process::ExitCode;

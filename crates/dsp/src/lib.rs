@@ -54,9 +54,15 @@
 //! ```
 
 pub mod align;
+pub mod contact;
+pub mod ensemble;
 pub mod error;
+pub mod excitation;
 pub mod indicators;
+pub mod modal_fit;
+pub mod normalise;
 pub mod psd;
+pub mod roc;
 pub mod stats;
 
 pub use error::{DspError, Result};

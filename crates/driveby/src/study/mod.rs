@@ -32,7 +32,8 @@ use clap::Args;
 /// Arguments of `driveby study`.
 #[derive(Args, Debug)]
 pub struct StudyArgs {
-    /// Which study: `paper` (the drive-by damping paper's experiments).
+    /// Which study: `paper` (the drive-by damping paper's experiments) or `detection` (how many
+    /// crossings it takes to detect a damping change).
     pub name: String,
     /// Output folder (created if missing).
     #[arg(long, default_value = "study-out")]
@@ -50,8 +51,16 @@ pub struct StudyArgs {
 
 /// Runs the named study.
 pub fn run(args: &StudyArgs) -> Result<()> {
-    if args.name != "paper" {
-        bail!("unknown study `{}`; available: paper", args.name);
+    match args.name.as_str() {
+        "paper" => {}
+        "detection" => {
+            return crate::detection::run(&crate::detection::DetectionArgs {
+                out: args.out.clone(),
+                seed: args.seed,
+                quick: args.quick,
+            });
+        }
+        other => bail!("unknown study `{other}`; available: paper, detection"),
     }
     let start = Instant::now();
     std::fs::create_dir_all(&args.out)

@@ -1,0 +1,69 @@
+//! The detection study end to end in `--quick` mode (seconds): every output is written, the
+//! JSON carries the headline in the agreed shape, and the same seed gives the same numbers.
+//! The full study is the command itself: `driveby study detection --out DIR` (minutes).
+
+#[allow(dead_code)]
+#[path = "../src/detection/mod.rs"]
+mod detection;
+
+use std::path::PathBuf;
+
+fn out_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("driveby-detection-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn headline(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("detection.json")).expect("detection.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    v["headline"].clone()
+}
+
+#[test]
+fn quick_study_writes_report_json_and_figures_reproducibly() {
+    let a = out_dir("a");
+    let args = detection::DetectionArgs {
+        out: a.clone(),
+        seed: 3,
+        quick: true,
+    };
+    detection::run(&args).expect("quick study");
+    for f in [
+        "detection.json",
+        "REPORT.md",
+        "roc_headline.png",
+        "detection_vs_crossings.png",
+        "crossings_needed.png",
+    ] {
+        let meta = std::fs::metadata(a.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(meta.len() > 100, "{f} is empty");
+    }
+    let h = headline(&a);
+    assert!(h.get("paper_peak_psd").is_some(), "{h}");
+    let best = &h["best"];
+    assert!(best["indicator"].is_string(), "{h}");
+    assert!(
+        best["crossings_needed"].is_null() || best["crossings_needed"].is_u64(),
+        "{h}"
+    );
+    let report = std::fs::read_to_string(a.join("REPORT.md")).expect("report");
+    assert!(report.contains("## Headline") && report.contains("paper_peak_psd"));
+
+    let b = out_dir("b");
+    detection::run(&detection::DetectionArgs {
+        out: b.clone(),
+        ..args
+    })
+    .expect("again");
+    let strip = |d: &std::path::Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("detection.json")).expect("json"))
+                .expect("json");
+        v["timing"] = serde_json::Value::Null;
+        v
+    };
+    assert_eq!(strip(&a), strip(&b), "same seed, same study");
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}

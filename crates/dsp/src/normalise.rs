@@ -1,0 +1,265 @@
+//! Removing crossing-to-crossing variation of the excitation before comparing crossings.
+//!
+//! Two tools:
+//! - [`spacing_gain`]: the difference `a(t) - a(t - d / v)` multiplies every component at
+//!   frequency f by `|1 - exp(-i 2 pi f d / v)|^2 = 4 sin^2(pi f d / v)`, which changes with the
+//!   speed; dividing a peak by it removes that part of the speed effect exactly.
+//! - [`speed_compensated_change`]: the baseline crossings fix a straight line of an indicator
+//!   (typically its logarithm) against speed; a current crossing is judged by its residual from
+//!   that line, so a month of slower traffic does not look like a change of the bridge.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{DspError, Result, check_finite};
+
+/// Power gain of the axle-spacing difference at `freq_hz`: `4 sin^2(pi f d / v)`.
+pub fn spacing_gain(freq_hz: f64, spacing_m: f64, speed_mps: f64) -> Result<f64> {
+    for (what, v) in [
+        ("freq_hz", freq_hz),
+        ("spacing_m", spacing_m),
+        ("speed_mps", speed_mps),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(DspError::InvalidParameter {
+                what,
+                value: v,
+                reason: "must be positive and finite",
+            });
+        }
+    }
+    let s = (std::f64::consts::PI * freq_hz * spacing_m / speed_mps).sin();
+    Ok(4.0 * s * s)
+}
+
+/// Least-squares line `y = intercept + slope * x`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LineFit {
+    pub intercept: f64,
+    pub slope: f64,
+    /// Mean of x.
+    pub x_mean: f64,
+    /// Sum of (x - mean)^2.
+    pub sxx: f64,
+    /// Residual standard deviation with n - 2 degrees of freedom (NaN for n < 3).
+    pub residual_std: f64,
+    pub n: usize,
+}
+
+impl LineFit {
+    /// The line at `x`.
+    pub fn predict(&self, x: f64) -> f64 {
+        self.intercept + self.slope * x
+    }
+}
+
+/// Fits a line through (x, y); with fewer than two distinct x the slope is zero.
+pub fn fit_line(x: &[f64], y: &[f64]) -> Result<LineFit> {
+    if x.is_empty() {
+        return Err(DspError::Empty { what: "x" });
+    }
+    if y.len() != x.len() {
+        return Err(DspError::LengthMismatch {
+            what: "y",
+            expected: x.len(),
+            found: y.len(),
+        });
+    }
+    check_finite("x", x)?;
+    check_finite("y", y)?;
+    let n = x.len() as f64;
+    let x_mean = x.iter().sum::<f64>() / n;
+    let y_mean = y.iter().sum::<f64>() / n;
+    let sxx: f64 = x.iter().map(|v| (v - x_mean).powi(2)).sum();
+    let sxy: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (a - x_mean) * (b - y_mean))
+        .sum();
+    let slope = if sxx > 1e-12 * n * (1.0 + x_mean * x_mean) {
+        sxy / sxx
+    } else {
+        0.0
+    };
+    let intercept = y_mean - slope * x_mean;
+    let residual_std = if x.len() >= 3 {
+        let ss: f64 = x
+            .iter()
+            .zip(y)
+            .map(|(a, b)| (b - intercept - slope * a).powi(2))
+            .sum();
+        (ss / (n - 2.0)).sqrt()
+    } else {
+        f64::NAN
+    };
+    Ok(LineFit {
+        intercept,
+        slope,
+        x_mean,
+        sxx,
+        residual_std,
+        n: x.len(),
+    })
+}
+
+/// A change of the current crossings against the baseline's speed line.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SpeedCompensated {
+    /// The baseline's line (indicator against speed).
+    pub baseline: LineFit,
+    /// Mean residual of the current crossings from that line (current minus expected).
+    pub shift: f64,
+    /// `shift` over its standard error under "no change"; NaN when the baseline has fewer than
+    /// three crossings. Compare with a Student t of `n_baseline - 2` degrees of freedom.
+    pub t: f64,
+}
+
+/// Fits the baseline's indicator against speed and measures the current crossings' mean
+/// residual; the slope is used only when the baseline holds at least `min_for_slope` crossings
+/// (below that a line through few points adds more noise than it removes; the slope is then 0).
+pub fn speed_compensated_change(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_values: &[f64],
+    current_speeds_mps: &[f64],
+    min_for_slope: usize,
+) -> Result<SpeedCompensated> {
+    if current_values.is_empty() {
+        return Err(DspError::Empty {
+            what: "current_values",
+        });
+    }
+    if current_speeds_mps.len() != current_values.len() {
+        return Err(DspError::LengthMismatch {
+            what: "current_speeds_mps",
+            expected: current_values.len(),
+            found: current_speeds_mps.len(),
+        });
+    }
+    check_finite("current_values", current_values)?;
+    check_finite("current_speeds_mps", current_speeds_mps)?;
+    let mut line = fit_line(baseline_speeds_mps, baseline_values)?;
+    if baseline_values.len() < min_for_slope.max(2) {
+        let mean = baseline_values.iter().sum::<f64>() / baseline_values.len() as f64;
+        line.intercept = mean;
+        line.slope = 0.0;
+        line.residual_std = if baseline_values.len() >= 2 {
+            let ss: f64 = baseline_values.iter().map(|y| (y - mean).powi(2)).sum();
+            (ss / (baseline_values.len() as f64 - 1.0)).sqrt()
+        } else {
+            f64::NAN
+        };
+    }
+    let m = current_values.len() as f64;
+    let shift = current_values
+        .iter()
+        .zip(current_speeds_mps)
+        .map(|(y, v)| y - line.predict(*v))
+        .sum::<f64>()
+        / m;
+    let v_mean = current_speeds_mps.iter().sum::<f64>() / m;
+    let nb = line.n as f64;
+    let lever = if line.slope != 0.0 && line.sxx > 0.0 {
+        (v_mean - line.x_mean).powi(2) / line.sxx
+    } else {
+        0.0
+    };
+    let se = line.residual_std * (1.0 / m + 1.0 / nb + lever).sqrt();
+    let t = if se.is_finite() && se > 0.0 {
+        shift / se
+    } else {
+        f64::NAN
+    };
+    Ok(SpeedCompensated {
+        baseline: line,
+        shift,
+        t,
+    })
+}
+
+/// The baseline's indicator at `speed_mps`, read off the straight segments joining its
+/// crossings sorted by speed (crossings at one speed averaged; constant beyond the ends).
+///
+/// No shape is assumed: over one road profile the response is a smooth but far from linear
+/// function of speed (the road's spectrum is sampled at f / v), and a nearby baseline crossing
+/// is the best predictor of a current one.
+pub fn speed_matched_baseline(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+) -> Result<impl Fn(f64) -> f64> {
+    if baseline_values.is_empty() {
+        return Err(DspError::Empty {
+            what: "baseline_values",
+        });
+    }
+    if baseline_speeds_mps.len() != baseline_values.len() {
+        return Err(DspError::LengthMismatch {
+            what: "baseline_speeds_mps",
+            expected: baseline_values.len(),
+            found: baseline_speeds_mps.len(),
+        });
+    }
+    check_finite("baseline_values", baseline_values)?;
+    check_finite("baseline_speeds_mps", baseline_speeds_mps)?;
+    let mut pts: Vec<(f64, f64)> = baseline_speeds_mps
+        .iter()
+        .copied()
+        .zip(baseline_values.iter().copied())
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64, usize)> = Vec::with_capacity(pts.len());
+    for (v, y) in pts {
+        match merged.last_mut() {
+            Some(last) if (v - last.0).abs() < 1e-9 => {
+                last.1 += y;
+                last.2 += 1;
+            }
+            _ => merged.push((v, y, 1)),
+        }
+    }
+    let knots: Vec<(f64, f64)> = merged
+        .into_iter()
+        .map(|(v, s, n)| (v, s / n as f64))
+        .collect();
+    Ok(move |v: f64| {
+        let k = knots.partition_point(|p| p.0 < v);
+        match k {
+            0 => knots[0].1,
+            k if k == knots.len() => knots[k - 1].1,
+            k => {
+                let (a, b) = (knots[k - 1], knots[k]);
+                a.1 + (b.1 - a.1) * (v - a.0) / (b.0 - a.0)
+            }
+        }
+    })
+}
+
+/// Mean residual of the current crossings from [`speed_matched_baseline`] (current minus
+/// expected at the same speed).
+pub fn speed_matched_change(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_values: &[f64],
+    current_speeds_mps: &[f64],
+) -> Result<f64> {
+    if current_values.is_empty() {
+        return Err(DspError::Empty {
+            what: "current_values",
+        });
+    }
+    if current_speeds_mps.len() != current_values.len() {
+        return Err(DspError::LengthMismatch {
+            what: "current_speeds_mps",
+            expected: current_values.len(),
+            found: current_speeds_mps.len(),
+        });
+    }
+    check_finite("current_values", current_values)?;
+    check_finite("current_speeds_mps", current_speeds_mps)?;
+    let expected = speed_matched_baseline(baseline_values, baseline_speeds_mps)?;
+    let sum: f64 = current_values
+        .iter()
+        .zip(current_speeds_mps)
+        .map(|(y, v)| y - expected(*v))
+        .sum();
+    Ok(sum / current_values.len() as f64)
+}
