@@ -21,8 +21,11 @@ cansend vcan0 111#00000000
 cansend vcan0 7FF#DEADBEEF
 cansend vcan0 123#00
 cangen vcan0 -I 110 -L 8 -g 0 -n 3000
+# Error frames (CAN_ERR_FLAG in the id): controller problems, then bus-off.
+cansend vcan0 20000004#0004000000000000
+cansend vcan0 20000040#0000000000000000
 kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
-echo "check: daemon and processor survive wrong lengths, unknown ids and a 3000-frame burst"
+echo "check: daemon and processor survive wrong lengths, unknown ids, error frames and a 3000-frame burst"
 # The rear node falls silent a fifth of the way into the next run, before the bridge, for
 # about 3.4 s: well past the daemon's 2 s silence threshold and several health reports.
 fifth=$(($(wc -l < "$OUT/capture.log") / 5))

@@ -14,8 +14,11 @@ fin = finished[-1]
 assert fin["unknown_ids"] >= 2, fin
 assert fin["bad_lengths"] >= 2, fin
 assert fin["counter_gaps"] >= 1, fin
+health = [fields(e) for e in daemon if fields(e).get("message") == "health"]
+last = health[-1] if health else {}
+assert last.get("error_frames", 0) >= 2 and last.get("bus_off", 0) >= 1, f"error frames not counted: {last}"
 print(f"check: counted {fin['unknown_ids']} unknown ids, {fin['bad_lengths']} bad lengths, "
-      f"{fin['counter_gaps']} counter gaps")
+      f"{fin['counter_gaps']} counter gaps, {last['error_frames']} error frames, {last['bus_off']} bus-off")
 silent = [fields(e) for e in daemon if fields(e).get("message") == "node is silent"]
 assert any(s.get("node") == 2 for s in silent), "the silent rear node was not reported"
 print("check: the daemon reported the rear node silent")
@@ -23,8 +26,10 @@ recorded = 0
 for path in sorted(glob.glob(str(out / "daemon" / "*.mcap"))):
     with open(path, "rb") as f:
         recorded += sum(1 for _ in make_reader(f).iter_messages(topics=["/can/frames"]))
-assert recorded == fin["frames"], f"recording holds {recorded} frames, the daemon accepted {fin['frames']}"
-print(f"check: the recording (finished by SIGTERM) holds all {recorded} frames the daemon accepted")
+# Error frames are counted but carry no data for /can/frames.
+accepted = fin["frames"] - last["error_frames"]
+assert recorded == accepted, f"recording holds {recorded} frames, the daemon accepted {accepted} data frames"
+print(f"check: the recording (finished by SIGTERM) holds all {recorded} data frames the daemon accepted")
 proc = [json.loads(l) for l in (out / "process.log").read_text().splitlines() if l.startswith("{")]
 crossings = [p for p in proc if p.get("message") == "crossing"]
 assert crossings and crossings[0]["complete"], "the clean crossing was not reported complete"
