@@ -4,6 +4,7 @@ mod bridge_args;
 mod cmd;
 mod crossing_csv;
 mod detection;
+mod plot_style;
 mod study;
 
 use std::process::ExitCode;

@@ -5,6 +5,8 @@
 #[allow(dead_code)]
 #[path = "../src/detection/mod.rs"]
 mod detection;
+#[path = "../src/plot_style.rs"]
+mod plot_style;
 
 use std::path::PathBuf;
 

@@ -8,9 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use driveby_process::store::{HistoryRow, Store};
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 
-const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 const SIZE: (u32, u32) = (900, 500);
 
 #[derive(Args, Debug)]
@@ -88,7 +86,7 @@ pub fn write_plots(
     crossing: Option<i64>,
 ) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let _ = register_font("sans-serif", FontStyle::Normal, FONT_BYTES);
+    let _ = crate::plot_style::ensure_font();
     let band = store
         .baselines()?
         .into_iter()

@@ -4,39 +4,17 @@
 //! Log axes are drawn as linear axes of log10 values with tick labels showing the values.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 
 use super::cases::{HEADLINE_STATE, Plan, STATES};
 use super::indicators::{Indicator, Target};
 use super::report::{Study, best_for};
 use super::trials::cell;
 
-const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FONT: &str = "sans-serif";
-const COLOURS: [RGBColor; 8] = [
-    RGBColor(0, 0, 0),
-    RGBColor(0, 90, 200),
-    RGBColor(0, 160, 70),
-    RGBColor(230, 120, 0),
-    RGBColor(200, 0, 40),
-    RGBColor(140, 60, 180),
-    RGBColor(120, 120, 120),
-    RGBColor(0, 170, 180),
-];
-
-fn ensure_font() -> Result<()> {
-    static DONE: OnceLock<bool> = OnceLock::new();
-    if *DONE.get_or_init(|| register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()) {
-        Ok(())
-    } else {
-        Err(anyhow!("the bundled font could not be loaded"))
-    }
-}
+use crate::plot_style::{FONT, colour, ensure_font};
 
 fn e<E: std::fmt::Display>(what: &'static str) -> impl Fn(E) -> anyhow::Error {
     move |err| anyhow!("{what}: {err}")
@@ -166,7 +144,6 @@ pub fn write_all(dir: &Path, study: &Study, plan: &Plan) -> Result<()> {
     let head = &study.cases[plan.headline_case];
     let hstate = STATES[HEADLINE_STATE].id;
     let names = shown(study);
-    let colour = |k: usize| COLOURS[k % COLOURS.len()];
     let roc_chart = |n: usize| Chart {
         title: format!("ROC, {hstate} vs baseline, N = {n}"),
         x_label: "false-alarm rate",

@@ -1,35 +1,14 @@
 //! Plot helpers over plotters: multi-panel PNG figures of line, marker and error-bar series.
 //!
-//! Text is drawn with plotters' pure-Rust `ab_glyph` renderer and the DejaVu Sans font
-//! shipped in `assets/` (Bitstream Vera licence, see `assets/DejaVuSans-LICENSE.txt`), so no
-//! system font library is needed.
+//! Font and colours come from [`crate::plot_style`].
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 
-const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FONT: &str = "sans-serif";
-
-/// Colours of successive series (damping 0 % .. 5 % and the like), readable on white.
-const COLOURS: [RGBColor; 8] = [
-    RGBColor(0, 0, 0),
-    RGBColor(0, 90, 200),
-    RGBColor(0, 160, 70),
-    RGBColor(230, 120, 0),
-    RGBColor(200, 0, 40),
-    RGBColor(140, 60, 180),
-    RGBColor(120, 120, 120),
-    RGBColor(0, 170, 180),
-];
-
-/// The colour of series `i`.
-pub fn colour(i: usize) -> RGBColor {
-    COLOURS[i % COLOURS.len()]
-}
+pub use crate::plot_style::colour;
+use crate::plot_style::{FONT, ensure_font};
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,16 +66,6 @@ impl Panel {
             legend: SeriesLabelPosition::UpperRight,
             y_log10: false,
         }
-    }
-}
-
-fn ensure_font() -> Result<()> {
-    static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok());
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("the bundled font could not be loaded"))
     }
 }
 
