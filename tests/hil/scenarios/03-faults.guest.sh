@@ -20,10 +20,12 @@ cansend vcan0 110#0102
 cansend vcan0 111#00000000
 cansend vcan0 7FF#DEADBEEF
 cansend vcan0 123#00
-cangen vcan0 -I 110 -L 8 -g 0 -n 3000
-# Error frames (CAN_ERR_FLAG in the id): controller problems, then bus-off.
+# Error frames (CAN_ERR_FLAG in the id): controller problems, then bus-off. Sent before the
+# burst, whose overflow of the socket's receive queue may drop whatever follows it.
 cansend vcan0 20000004#0004000000000000
 cansend vcan0 20000040#0000000000000000
+sleep 0.2
+cangen vcan0 -I 110 -L 8 -g 0 -n 3000
 kill -0 "$DAEMON_PID" && kill -0 "$PROC_PID"
 echo "check: daemon and processor survive wrong lengths, unknown ids, error frames and a 3000-frame burst"
 # The rear node falls silent a fifth of the way into the next run, before the bridge, for
