@@ -7,6 +7,9 @@
 //! - [`speed_compensated_change`]: the baseline crossings fix a straight line of an indicator
 //!   (typically its logarithm) against speed; a current crossing is judged by its residual from
 //!   that line, so a month of slower traffic does not look like a change of the bridge.
+//! - [`speed_matched_change`]: the same against the baseline read off at each current crossing's
+//!   speed without assuming a shape, and [`speed_matched_null`], its distribution under "no
+//!   change" from splits of the baseline itself (the per-bridge alarm threshold).
 
 use serde::{Deserialize, Serialize};
 
@@ -262,4 +265,106 @@ pub fn speed_matched_change(
         .map(|(y, v)| y - expected(*v))
         .sum();
     Ok(sum / current_values.len() as f64)
+}
+
+/// What [`speed_matched_change`] gives when nothing changed, for `current_n` current crossings,
+/// estimated from the baseline alone: each draw splits the baseline crossings into a
+/// pseudo-current set of `current_n` and a pseudo-baseline of the rest and takes the change
+/// between them. When the baseline has at most `draws` distinct splits every split is taken
+/// once, in a fixed order; otherwise `draws` random splits are drawn from `seed`. Either way the
+/// result depends only on the inputs.
+///
+/// The pseudo-baseline is `current_n` crossings smaller than the real one, so this null is a
+/// little wider than the true one: a threshold read from it errs towards fewer alarms.
+pub fn speed_matched_null(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_n: usize,
+    draws: usize,
+    seed: u64,
+) -> Result<Vec<f64>> {
+    let n = baseline_values.len();
+    if baseline_speeds_mps.len() != n {
+        return Err(DspError::LengthMismatch {
+            what: "baseline_speeds_mps",
+            expected: n,
+            found: baseline_speeds_mps.len(),
+        });
+    }
+    check_finite("baseline_values", baseline_values)?;
+    check_finite("baseline_speeds_mps", baseline_speeds_mps)?;
+    if current_n == 0 {
+        return Err(DspError::Empty { what: "current_n" });
+    }
+    if n < current_n + 1 {
+        return Err(DspError::TooShort {
+            what: "baseline crossings (one more than the current set)",
+            needed: current_n + 1,
+            found: n,
+        });
+    }
+    if draws == 0 {
+        return Err(DspError::Empty { what: "draws" });
+    }
+    let split_change = |current: &[usize]| -> Result<f64> {
+        let mut in_current = vec![false; n];
+        for &i in current {
+            in_current[i] = true;
+        }
+        let pick = |x: &[f64], keep: bool| -> Vec<f64> {
+            (0..n)
+                .filter(|&i| in_current[i] == keep)
+                .map(|i| x[i])
+                .collect()
+        };
+        speed_matched_change(
+            &pick(baseline_values, false),
+            &pick(baseline_speeds_mps, false),
+            &pick(baseline_values, true),
+            &pick(baseline_speeds_mps, true),
+        )
+    };
+    let mut out = Vec::new();
+    if binomial(n, current_n) <= draws as f64 {
+        let mut combo: Vec<usize> = (0..current_n).collect();
+        loop {
+            out.push(split_change(&combo)?);
+            // Next combination in lexicographic order.
+            let Some(i) = (0..current_n).rev().find(|&i| combo[i] < n - current_n + i) else {
+                break;
+            };
+            combo[i] += 1;
+            for j in i + 1..current_n {
+                combo[j] = combo[j - 1] + 1;
+            }
+        }
+    } else {
+        let mut state = seed;
+        let mut order: Vec<usize> = (0..n).collect();
+        out.reserve(draws);
+        for _ in 0..draws {
+            // Partial Fisher-Yates: the first current_n entries become a uniform random subset.
+            for k in 0..current_n {
+                let j = k + (splitmix64(&mut state) % (n - k) as u64) as usize;
+                order.swap(k, j);
+            }
+            out.push(split_change(&order[..current_n])?);
+        }
+    }
+    Ok(out)
+}
+
+/// `n` choose `k` as a float (exact while it fits in 53 bits, which is all a count test needs).
+fn binomial(n: usize, k: usize) -> f64 {
+    let k = k.min(n - k);
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+}
+
+/// The splitmix64 generator: a small, well-mixed 64-bit sequence (Steele, Lea and Flood 2014).
+fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }

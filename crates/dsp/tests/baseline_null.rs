@@ -1,0 +1,103 @@
+//! The per-bridge alarm threshold: `normalise::speed_matched_null` against a hand-computed
+//! enumeration, and the false-alarm rate it gives checked by brute force, with fresh independent
+//! baseline and current sets drawn from a known model in every trial (the truth the threshold
+//! only estimates from one baseline).
+
+use driveby_dsp::normalise::{speed_matched_change, speed_matched_null};
+use driveby_dsp::roc::{count_above, threshold_at_far};
+
+/// A small generator for the test's own draws (xorshift64*), and normals by Box-Muller.
+struct Draws(u64);
+
+impl Draws {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+#[test]
+fn small_baselines_enumerate_every_split() {
+    // One speed: the change of pseudo-current {i} is v_i minus the mean of the others.
+    let v = [0.0, 1.0, 2.0, 3.0];
+    let s = [20.0; 4];
+    let null = speed_matched_null(&v, &s, 1, 100, 7).expect("null");
+    let want = [-2.0, 1.0 - 5.0 / 3.0, 2.0 - 4.0 / 3.0, 2.0];
+    assert_eq!(null.len(), 4);
+    for (a, b) in null.iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "{null:?}");
+    }
+    // Pairs out of five: all ten, whatever the seed.
+    let v5 = [0.1, -0.3, 0.2, 0.5, -0.1];
+    let a = speed_matched_null(&v5, &[20.0; 5], 2, 100, 1).expect("null");
+    let b = speed_matched_null(&v5, &[20.0; 5], 2, 100, 2).expect("null");
+    assert_eq!(a.len(), 10);
+    assert_eq!(a, b);
+    // Random splits are reproducible from the seed, and differ between seeds.
+    let big: Vec<f64> = (0..30).map(|k| (k as f64 * 0.7).sin()).collect();
+    let speeds: Vec<f64> = (0..30).map(|k| 18.0 + 4.0 * k as f64 / 29.0).collect();
+    let r1 = speed_matched_null(&big, &speeds, 5, 200, 9).expect("null");
+    let r2 = speed_matched_null(&big, &speeds, 5, 200, 9).expect("null");
+    let r3 = speed_matched_null(&big, &speeds, 5, 200, 10).expect("null");
+    assert_eq!(r1.len(), 200);
+    assert_eq!(r1, r2);
+    assert_ne!(r1, r3);
+    // A current set as large as the baseline leaves no pseudo-baseline.
+    assert!(speed_matched_null(&v, &s, 4, 100, 7).is_err());
+    assert!(speed_matched_null(&v, &s[..3], 1, 100, 7).is_err());
+}
+
+/// The model of one crossing's indicator: a smooth, strongly non-linear speed effect (as over one
+/// road) plus independent scatter.
+fn indicator(speed: f64, r: &mut Draws) -> f64 {
+    1.5 * (1.3 * speed).sin() + 0.3 * r.normal()
+}
+
+#[test]
+fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
+    const TRIALS: usize = 300;
+    let (n_base, n_cur, far) = (40, 10, 0.05);
+    let mut r = Draws(0x5eed_1234_abcd_0001);
+    let draw_set = |n: usize, shift: f64, r: &mut Draws| -> (Vec<f64>, Vec<f64>) {
+        let speeds: Vec<f64> = (0..n).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+        let values = speeds.iter().map(|&v| indicator(v, r) + shift).collect();
+        (values, speeds)
+    };
+    let (mut false_alarms, mut detections) = (0, 0);
+    for trial in 0..TRIALS {
+        let (bv, bs) = draw_set(n_base, 0.0, &mut r);
+        let null: Vec<f64> = speed_matched_null(&bv, &bs, n_cur, 400, trial as u64)
+            .expect("null")
+            .iter()
+            .map(|c| -c)
+            .collect();
+        let threshold = threshold_at_far(&null, far).expect("threshold");
+        for (shift, count) in [(0.0, &mut false_alarms), (-0.35, &mut detections)] {
+            let (cv, cs) = draw_set(n_cur, shift, &mut r);
+            let stat = -speed_matched_change(&bv, &bs, &cv, &cs).expect("change");
+            *count += count_above(&[stat], threshold);
+        }
+    }
+    let far_seen = false_alarms as f64 / TRIALS as f64;
+    let pd_seen = detections as f64 / TRIALS as f64;
+    eprintln!(
+        "split threshold over {TRIALS} independent trials: false alarms {far_seen:.3} \
+         (target {far}), detection of a 0.35 drop {pd_seen:.3}"
+    );
+    // Binomial spread at 300 trials is 0.013 around 0.05; the split null is slightly wide
+    // (conservative) by construction, so the rate may fall a little below the target.
+    assert!(
+        (0.01..=0.09).contains(&far_seen),
+        "false-alarm rate {far_seen}"
+    );
+    // A drop of 0.35 (about 1.2 scatter std) in 10 crossings is found most of the time.
+    assert!(pd_seen > 0.6, "detection {pd_seen}");
+}
