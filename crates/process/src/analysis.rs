@@ -1,15 +1,16 @@
 //! The one function that turns a crossing's samples, speed track and bridge into a
 //! [`CrossingReport`]: common grid, speed-derived alignment (variable speed supported),
-//! difference PSD, indicators and quality flags. Live and offline paths both call
-//! [`analyze_crossing`].
+//! difference PSD, indicators, the damping indicator the baselines compare (crate::damping) and
+//! quality flags. Live and offline paths both call [`analyze_crossing`].
 
 use driveby_dsp::align::{
     SincInterpolator, align_by_distance, distance_from_speed_samples, resample_to_grid,
 };
 use driveby_dsp::indicators::{Band, IndicatorOptions, indicators};
 use driveby_dsp::psd::{PeriodogramOptions, PsdEngine, Spectrum, WelchOptions};
-use driveby_wire::config::{AnalysisConfig, BridgeEntry, PsdMethod};
+use driveby_wire::config::{AnalysisConfig, BridgeEntry, PsdMethod, VehicleConfig};
 
+use crate::damping::{self, AlignedDifference};
 use crate::detector::{CrossingEvent, Outcome};
 use crate::error::{ProcessError, Result};
 use crate::report::{CrossingReport, PsdExcerpt, Quality, QualityFlag};
@@ -27,6 +28,8 @@ pub struct CrossingInput<'a> {
     pub speed: &'a [(u64, f64)],
     pub bridge: &'a BridgeEntry,
     pub axle_spacing_m: f64,
+    /// The whole vehicle's axles, for the excitation-normalised damping indicator.
+    pub vehicle: Option<&'a VehicleConfig>,
     pub config: &'a AnalysisConfig,
 }
 
@@ -68,6 +71,7 @@ pub fn analyze_crossing(input: &CrossingInput<'_>) -> CrossingReport {
         peak_psd: None,
         band_power: None,
         indicators: None,
+        damping: None,
         quality: Quality {
             speed_cv,
             gnss: ev.gnss,
@@ -114,6 +118,7 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     let (distance_m, extrapolated) = distance_on_grid(input.speed, t0_ns, fs_hz, front_g.len())?;
     let aligned = align_by_distance(&front_g, &rear_g, fs_hz, input.axle_spacing_m, &distance_m)?;
     let valid = aligned.valid_range();
+    let valid_start = valid.start;
     let lag_sum: f64 = valid
         .clone()
         .zip(&aligned.tau_s)
@@ -153,6 +158,36 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     report.peak_freq_hz = Some(ind.peak_freq_hz);
     report.peak_psd = Some(ind.peak_psd);
     report.band_power = Some(ind.band_power);
+    let aligned_diff = AlignedDifference {
+        diff: &aligned.diff,
+        t0_ns: t0_ns + (valid_start as f64 * 1e9 / fs_hz).round() as u64,
+        fs_hz,
+    };
+    let damping = match input.vehicle {
+        None => Ok(damping::paper_peak(ind.peak_psd, aligned.diff.len())),
+        Some(vehicle) => ev_rear_on_deck(input.event)
+            .ok_or_else(|| {
+                ProcessError::Window("the rear axle's time on the deck is unknown".into())
+            })
+            .and_then(|rear_on_deck| {
+                damping::excitation_norm(
+                    aligned_diff,
+                    rear_on_deck,
+                    report.speed_mps,
+                    input.bridge,
+                    vehicle,
+                    band,
+                    &mut engine,
+                )
+            })
+            .map(Some),
+    };
+    // A crossing whose damping indicator cannot be read keeps its other indicators; it just
+    // cannot enter a baseline or a comparison.
+    match damping {
+        Ok(d) => report.damping = d,
+        Err(e) => report.error = Some(format!("damping indicator: {e}")),
+    }
     report.indicators = Some(ind);
     let df = diff_psd.df_hz();
     let keep = diff_psd
@@ -189,6 +224,11 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     }
     q.flags = flags;
     Ok(())
+}
+
+/// When the rear trailer axle entered and left the deck, ns.
+fn ev_rear_on_deck(ev: &CrossingEvent) -> Option<(u64, u64)> {
+    Some((ev.t_rear_enter_ns?, ev.t_rear_exit_ns?))
 }
 
 /// Largest relative difference between the two nodes' estimated sample rates that is still

@@ -1,141 +1,267 @@
-//! Baselines and change: per bridge, the first N good crossings form a baseline of the damping
-//! indicator (log10 of the difference-PSD peak, which falls as damping rises); every later good
-//! crossing gets a z-score against it, and the last few together a two-sample test (Welch's t,
-//! from driveby_dsp::stats). A warning is raised when the sliding mean has moved by more than
-//! the configured shift and the test is significant.
+//! Baselines and change, as docs/study-detection recommends: per bridge, the first N good
+//! crossings form a baseline of the damping indicator (crate::damping) together with their
+//! speeds. Every later good crossing joins a sliding set of the last M, and the set is compared
+//! with the baseline at matched speed: each current crossing against the baseline read off at
+//! its own speed (driveby_dsp::normalise::speed_matched_change), averaged over the set.
+//!
+//! The statistic is "baseline minus current", so it is positive when the indicator fell (the
+//! bridge returned less energy near f1 than at the same speed before: damping rose). The alarm
+//! threshold is calibrated on the bridge itself: the upper `false_alarm_rate` quantile of the
+//! same statistic over splits of the baseline into a pseudo-baseline and a pseudo-current set
+//! of the same size (driveby_dsp::normalise::speed_matched_null). No distribution is assumed;
+//! the splits are fixed by the bridge id, so live and offline runs raise the same alarms.
 
 use std::collections::{HashMap, VecDeque};
 
-use driveby_dsp::stats::{summarize, welch_t_test};
+use driveby_dsp::normalise::{speed_matched_baseline, speed_matched_change, speed_matched_null};
+use driveby_dsp::roc::threshold_at_far;
+use driveby_dsp::stats::summarize;
 use driveby_wire::config::BaselineConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::damping::IndicatorKind;
 use crate::report::CrossingReport;
+
+/// Splits of the baseline drawn for the alarm threshold (all of them when there are fewer).
+pub const NULL_DRAWS: usize = 2000;
 
 /// Change statistics of one crossing against its bridge's baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ChangeStat {
-    /// This crossing's log10(peak PSD).
-    pub value_log10: f64,
+    pub indicator: IndicatorKind,
+    /// This crossing's damping indicator.
+    pub value: f64,
+    /// The baseline's indicator at this crossing's speed.
+    pub expected: f64,
+    pub speed_mps: f64,
     /// Crossings in the baseline.
     pub baseline_n: usize,
-    pub baseline_mean_log10: f64,
-    pub baseline_std_log10: Option<f64>,
-    /// (value - baseline mean) / baseline std.
-    pub z: Option<f64>,
     /// Crossings in the sliding set (this one included).
     pub sliding_n: usize,
-    /// Sliding mean minus baseline mean, log10 units (negative: peak fell, damping rose).
-    pub shift_log10: f64,
-    /// Welch's t-test p-value, baseline against the sliding set.
-    pub p_value: Option<f64>,
-    /// The shift exceeds the configured level and is significant.
+    /// Baseline minus current at matched speed, mean over the sliding set (positive: the
+    /// indicator fell, damping rose).
+    pub statistic: f64,
+    /// Alarm level of `statistic` for a set of `sliding_n` crossings.
+    pub threshold: f64,
+    /// `statistic > threshold`.
     pub warning: bool,
 }
 
 /// A bridge's baseline as stored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BaselineSnapshot {
     pub bridge_id: String,
-    /// log10(peak PSD) of the baseline crossings (fewer than N while it is being built).
-    pub values_log10: Vec<f64>,
-    /// The sliding set's values.
-    pub recent_log10: Vec<f64>,
+    pub indicator: IndicatorKind,
+    /// The baseline crossings (fewer than N while it is being built).
+    pub values: Vec<f64>,
+    pub speeds_mps: Vec<f64>,
+    /// The sliding set.
+    pub recent: Vec<f64>,
+    pub recent_speeds_mps: Vec<f64>,
 }
 
 impl BaselineSnapshot {
-    /// Mean and standard deviation of the baseline, once it has two values.
+    /// Mean and standard deviation of the baseline values, once it has two.
     pub fn band(&self) -> Option<(f64, f64)> {
-        let s = summarize(&self.values_log10).ok()?;
+        let s = summarize(&self.values).ok()?;
         Some((s.mean, s.std?))
     }
+}
+
+/// Why a stored baseline was not restored.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RestoreError {
+    #[error("baseline of {bridge}: made with indicator {found}, the processor now uses {using}")]
+    OtherIndicator {
+        bridge: String,
+        found: &'static str,
+        using: &'static str,
+    },
+    #[error("baseline of {bridge}: {what} has {found} values, {expected} expected")]
+    Inconsistent {
+        bridge: String,
+        what: &'static str,
+        found: usize,
+        expected: usize,
+    },
 }
 
 #[derive(Debug, Clone, Default)]
 struct BridgeBaseline {
     values: Vec<f64>,
-    recent: VecDeque<f64>,
+    speeds: Vec<f64>,
+    recent: VecDeque<(f64, f64)>,
+    /// Alarm threshold per sliding-set size (index m - 1), computed when first needed.
+    thresholds: Vec<Option<f64>>,
 }
 
 /// Baselines of all bridges.
 #[derive(Debug, Clone)]
 pub struct Baselines {
     cfg: BaselineConfig,
+    indicator: IndicatorKind,
     bridges: HashMap<String, BridgeBaseline>,
 }
 
 impl Baselines {
-    /// Empty baselines.
-    pub fn new(cfg: BaselineConfig) -> Self {
+    /// Empty baselines of `indicator`.
+    pub fn new(cfg: BaselineConfig, indicator: IndicatorKind) -> Self {
         Self {
             cfg,
+            indicator,
             bridges: HashMap::new(),
         }
     }
 
-    /// Restores a stored baseline.
-    pub fn restore(&mut self, snapshot: &BaselineSnapshot) {
+    /// Restores a stored baseline; one of another indicator, or inconsistent, is refused (the
+    /// bridge then builds a new baseline from its next crossings).
+    pub fn restore(&mut self, s: &BaselineSnapshot) -> Result<(), RestoreError> {
+        if s.indicator != self.indicator {
+            return Err(RestoreError::OtherIndicator {
+                bridge: s.bridge_id.clone(),
+                found: s.indicator.name(),
+                using: self.indicator.name(),
+            });
+        }
+        for (what, found, expected) in [
+            ("speeds_mps", s.speeds_mps.len(), s.values.len()),
+            (
+                "recent_speeds_mps",
+                s.recent_speeds_mps.len(),
+                s.recent.len(),
+            ),
+        ] {
+            if found != expected {
+                return Err(RestoreError::Inconsistent {
+                    bridge: s.bridge_id.clone(),
+                    what,
+                    found,
+                    expected,
+                });
+            }
+        }
         self.bridges.insert(
-            snapshot.bridge_id.clone(),
+            s.bridge_id.clone(),
             BridgeBaseline {
-                values: snapshot.values_log10.clone(),
-                recent: snapshot.recent_log10.iter().copied().collect(),
+                values: s.values.clone(),
+                speeds: s.speeds_mps.clone(),
+                recent: s
+                    .recent
+                    .iter()
+                    .copied()
+                    .zip(s.recent_speeds_mps.iter().copied())
+                    .collect(),
+                thresholds: Vec::new(),
             },
         );
+        Ok(())
     }
 
     /// The current state of `bridge_id`.
     pub fn snapshot(&self, bridge_id: &str) -> Option<BaselineSnapshot> {
         self.bridges.get(bridge_id).map(|b| BaselineSnapshot {
             bridge_id: bridge_id.to_owned(),
-            values_log10: b.values.clone(),
-            recent_log10: b.recent.iter().copied().collect(),
+            indicator: self.indicator,
+            values: b.values.clone(),
+            speeds_mps: b.speeds.clone(),
+            recent: b.recent.iter().map(|r| r.0).collect(),
+            recent_speeds_mps: b.recent.iter().map(|r| r.1).collect(),
         })
     }
 
-    /// Whether a report may enter a baseline or a comparison.
-    pub fn usable(report: &CrossingReport) -> Option<f64> {
-        let peak = report.peak_psd?;
-        (report.complete && report.quality.is_good() && peak > 0.0 && peak.is_finite())
-            .then(|| peak.log10())
+    /// The (indicator, speed) of a report that may enter a baseline or a comparison.
+    pub fn usable(&self, report: &CrossingReport) -> Option<(f64, f64)> {
+        let d = report.damping?;
+        (report.complete
+            && report.quality.is_good()
+            && d.kind == self.indicator
+            && d.value.is_finite()
+            && report.speed_mps.is_finite()
+            && report.speed_mps > 0.0)
+            .then_some((d.value, report.speed_mps))
     }
 
     /// Adds a crossing: into the baseline while it is being built (`None`), else compared.
     pub fn update(&mut self, report: &CrossingReport) -> Option<ChangeStat> {
-        let value = Self::usable(report)?;
+        let (value, speed) = self.usable(report)?;
         let cfg = self.cfg;
         let b = self.bridges.entry(report.bridge_id.clone()).or_default();
         if b.values.len() < cfg.crossings {
             b.values.push(value);
+            b.speeds.push(speed);
+            b.thresholds.clear();
             return None;
         }
-        b.recent.push_back(value);
+        b.recent.push_back((value, speed));
         while b.recent.len() > cfg.sliding {
             b.recent.pop_front();
         }
-        let base = summarize(&b.values).ok()?;
-        let recent: Vec<f64> = b.recent.iter().copied().collect();
-        let sliding_mean = recent.iter().sum::<f64>() / recent.len() as f64;
-        let shift_log10 = sliding_mean - base.mean;
-        let p_value = (recent.len() >= 2)
-            .then(|| welch_t_test(&b.values, &recent).ok())
-            .flatten()
-            .map(|t| t.p_value)
-            .filter(|p| p.is_finite());
-        let significant = p_value.is_none_or(|p| p < cfg.alpha) && recent.len() >= 2;
+        let (cur_v, cur_s): (Vec<f64>, Vec<f64>) = b.recent.iter().copied().unzip();
+        let m = cur_v.len();
+        let statistic = change_statistic(&b.values, &b.speeds, &cur_v, &cur_s)?;
+        let expected = speed_matched_baseline(&b.values, &b.speeds).ok()?(speed);
+        if b.thresholds.len() < m {
+            b.thresholds.resize(m, None);
+        }
+        let threshold = match b.thresholds[m - 1] {
+            Some(t) => t,
+            None => {
+                let far = cfg.false_alarm_rate;
+                let t = alarm_threshold(&report.bridge_id, &b.values, &b.speeds, m, far)?;
+                b.thresholds[m - 1] = Some(t);
+                t
+            }
+        };
         Some(ChangeStat {
-            value_log10: value,
-            baseline_n: base.n,
-            baseline_mean_log10: base.mean,
-            baseline_std_log10: base.std,
-            z: base
-                .std
-                .filter(|s| *s > 0.0)
-                .map(|s| (value - base.mean) / s),
-            sliding_n: recent.len(),
-            shift_log10,
-            p_value,
-            warning: shift_log10.abs() > cfg.warn_log10_shift && significant,
+            indicator: self.indicator,
+            value,
+            expected,
+            speed_mps: speed,
+            baseline_n: b.values.len(),
+            sliding_n: m,
+            statistic,
+            threshold,
+            warning: statistic > threshold,
         })
     }
+}
+
+/// The change statistic of a current set against a baseline (indicator values and speeds):
+/// baseline minus current at matched speed, mean over the current set.
+pub fn change_statistic(
+    base_values: &[f64],
+    base_speeds: &[f64],
+    current_values: &[f64],
+    current_speeds: &[f64],
+) -> Option<f64> {
+    speed_matched_change(base_values, base_speeds, current_values, current_speeds)
+        .ok()
+        .map(|c| -c)
+}
+
+/// The alarm threshold of [`change_statistic`] for `m` current crossings: its upper
+/// `false_alarm_rate` quantile over splits of the baseline into `m` pseudo-current crossings
+/// and the rest, the splits fixed by `bridge_id`.
+pub fn alarm_threshold(
+    bridge_id: &str,
+    base_values: &[f64],
+    base_speeds: &[f64],
+    m: usize,
+    false_alarm_rate: f64,
+) -> Option<f64> {
+    let seed = fnv1a(bridge_id.as_bytes()) ^ m as u64;
+    let null: Vec<f64> = speed_matched_null(base_values, base_speeds, m, NULL_DRAWS, seed)
+        .ok()?
+        .into_iter()
+        .map(|c| -c)
+        .collect();
+    threshold_at_far(&null, false_alarm_rate).ok()
+}
+
+/// 64-bit FNV-1a: a fixed seed per bridge id.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
 }

@@ -7,7 +7,8 @@
 //! | [`detector`] | which bridge is being crossed, when each trailer axle enters and leaves it, aborted crossings |
 //! | [`series`] | bounded ring buffers of the streams and the uniform windows cut from them |
 //! | [`analysis`] | **the** function: (samples, speed track, bridge) → [`CrossingReport`] |
-//! | [`baseline`] | per-bridge baselines, change statistics, warnings |
+//! | [`damping`] | the damping indicator the baselines compare: peak over the moving-load prediction |
+//! | [`baseline`] | per-bridge baselines, the speed-matched change statistic, its self-calibrated alarm |
 //! | [`processor`] | all of the above as one sans-io state machine, fed by live and offline paths |
 //! | [`recording`] | offline input: MCAP recordings in the `wire::topics` format |
 //! | [`live`] | live input: iceoryx2 subscribers on a WaitSet, and the `/crossing/report` publisher |
@@ -27,6 +28,7 @@
 
 pub mod analysis;
 pub mod baseline;
+pub mod damping;
 pub mod detector;
 pub mod error;
 pub mod live;

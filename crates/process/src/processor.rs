@@ -4,10 +4,11 @@
 //! files, so both produce the same reports from the same data.
 
 use driveby_wire::axle::Axle;
-use driveby_wire::config::{BridgeEntry, ProcessConfig, TrailerConfig};
+use driveby_wire::config::{BridgeEntry, ProcessConfig, TrailerConfig, VehicleConfig};
 
 use crate::analysis::{CrossingInput, analyze_crossing, window_ns};
-use crate::baseline::{BaselineSnapshot, Baselines};
+use crate::baseline::{BaselineSnapshot, Baselines, RestoreError};
+use crate::damping::IndicatorKind;
 use crate::detector::{AxleEvent, CrossingDetector, CrossingEvent, DetectorOutput, Fix, Outcome};
 use crate::report::{CrossingReport, Truth};
 use crate::series::{AxleBuffer, SpeedTrack};
@@ -29,6 +30,7 @@ pub struct Processor {
     config: ProcessConfig,
     bridges: Vec<BridgeEntry>,
     spacing_m: f64,
+    vehicle: Option<VehicleConfig>,
     antenna: driveby_wire::config::AntennaOffset,
     detector: CrossingDetector,
     front: AxleBuffer,
@@ -48,10 +50,15 @@ impl Processor {
     /// A processor for these bridges, trailer and settings.
     pub fn new(bridges: &[BridgeEntry], trailer: &TrailerConfig, config: &ProcessConfig) -> Self {
         let keep_s = config.buffer.seconds;
+        let indicator = match trailer.vehicle {
+            Some(_) => IndicatorKind::ExcitationNorm,
+            None => IndicatorKind::PaperPeak,
+        };
         Self {
             config: config.clone(),
             bridges: bridges.to_vec(),
             spacing_m: trailer.axle_spacing_m,
+            vehicle: trailer.vehicle.clone(),
             antenna: trailer.gnss_antenna,
             detector: CrossingDetector::new(
                 bridges,
@@ -64,7 +71,7 @@ impl Processor {
             speed: SpeedTrack::new(keep_s),
             gnss_speed: SpeedTrack::new(keep_s),
             truths: Vec::new(),
-            baselines: Baselines::new(config.baseline),
+            baselines: Baselines::new(config.baseline, indicator),
             pending: Vec::new(),
             detected: Vec::new(),
             outputs: Vec::new(),
@@ -72,10 +79,20 @@ impl Processor {
         }
     }
 
-    /// Restores stored baselines.
-    pub fn restore_baselines(&mut self, snapshots: &[BaselineSnapshot]) {
-        for s in snapshots {
-            self.baselines.restore(s);
+    /// Restores stored baselines; returns the ones refused (another indicator, inconsistent),
+    /// whose bridges build a new baseline.
+    pub fn restore_baselines(&mut self, snapshots: &[BaselineSnapshot]) -> Vec<RestoreError> {
+        snapshots
+            .iter()
+            .filter_map(|s| self.baselines.restore(s).err())
+            .collect()
+    }
+
+    /// The damping indicator the baselines compare.
+    pub fn indicator(&self) -> IndicatorKind {
+        match self.vehicle {
+            Some(_) => IndicatorKind::ExcitationNorm,
+            None => IndicatorKind::PaperPeak,
         }
     }
 
@@ -250,6 +267,7 @@ impl Processor {
             speed: &speed,
             bridge,
             axle_spacing_m: self.spacing_m,
+            vehicle: self.vehicle.as_ref(),
             config: &self.config.analysis,
         });
         report.truth = self
@@ -260,7 +278,7 @@ impl Processor {
             .or(self.truths.first())
             .map(|(_, truth)| truth.clone());
         report.change = self.baselines.update(&report);
-        let usable = Baselines::usable(&report).is_some();
+        let usable = self.baselines.usable(&report).is_some();
         let id = report.bridge_id.clone();
         self.outputs.push(Output::Report(Box::new(report)));
         if usable && let Some(snapshot) = self.baselines.snapshot(&id) {

@@ -5,6 +5,7 @@ use driveby_dsp::indicators::Indicators;
 use serde::{Deserialize, Serialize};
 
 use crate::baseline::ChangeStat;
+use crate::damping::DampingIndicator;
 use crate::detector::{GnssStats, Outcome};
 
 /// A quality problem of one crossing's measurement.
@@ -105,12 +106,15 @@ pub struct CrossingReport {
     pub band_power: Option<f64>,
     /// All indicators from driveby_dsp.
     pub indicators: Option<Indicators>,
+    /// The damping indicator the baselines compare (crate::damping).
+    #[serde(default)]
+    pub damping: Option<DampingIndicator>,
     pub quality: Quality,
     /// Simulation ground truth, for simulated recordings.
     pub truth: Option<Truth>,
     /// Change against the bridge's baseline (live processor and `analyze` series).
     pub change: Option<ChangeStat>,
-    /// Why indicators are missing from a complete crossing.
+    /// Why indicators (or the damping indicator) are missing from a complete crossing.
     pub error: Option<String>,
     /// The PSD for plotting.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -97,6 +97,7 @@ fn recording_matches_direct_feed_and_direct_call() {
         speed: &speed,
         bridge: &bridge,
         axle_spacing_m: trailer.axle_spacing_m,
+        vehicle: trailer.vehicle.as_ref(),
         config: &cfg.analysis,
     });
     call.truth = r.truth.clone();
@@ -114,6 +115,8 @@ fn recording_matches_direct_feed_and_direct_call() {
     assert!(rel(r.peak_psd, call.peak_psd) < 1e-9);
     assert!(rel(r.peak_freq_hz, call.peak_freq_hz) < 1e-9);
     assert!(rel(r.band_power, call.band_power) < 1e-9);
+    let value = |r: &driveby_process::CrossingReport| r.damping.map(|d| d.value.exp());
+    assert!(rel(value(r), value(&call)) < 1e-9);
     assert_eq!(r.samples, call.samples);
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -73,6 +73,9 @@ fn migrations_upgrade_an_old_file_and_keep_its_rows() {
     let h = store.history("demo-15m").expect("history");
     assert_eq!(h.len(), 2);
     assert_eq!(h[1].peak_psd, r.peak_psd);
+    let d = r.damping.expect("damping indicator");
+    assert_eq!(h[1].damping_value, Some(d.value));
+    assert_eq!(h[1].damping_indicator.as_deref(), Some("excitation_norm"));
     drop(store);
     // A file from the future is refused, not damaged.
     {
@@ -81,6 +84,46 @@ fn migrations_upgrade_an_old_file_and_keep_its_rows() {
             .expect("version");
     }
     assert!(Store::open(&path).is_err());
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn version_2_change_rows_are_kept_and_its_baselines_rebuilt() {
+    let dir = scratch("migrate-v2");
+    let path = dir.join("v2.sqlite");
+    {
+        // A version-2 file: log10-peak change rows and a baseline in the old snapshot format.
+        let conn = rusqlite::Connection::open(&path).expect("open");
+        conn.execute_batch(schema::MIGRATIONS[0]).expect("v1");
+        conn.execute_batch(schema::MIGRATIONS[1]).expect("v2");
+        conn.pragma_update(None, "user_version", 2)
+            .expect("version");
+        conn.execute_batch(
+            "INSERT INTO crossings (id, bridge_id, t_enter_ns, t_exit_ns, outcome, complete,
+                direction, speed_mps, fs_hz, samples, report_json)
+             VALUES (1, 'demo-15m', 1, 2, 'complete', 1, 1, 20.0, 1000.0, 900, '{}');
+             INSERT INTO change VALUES (1, -3.2, -1.5, -0.2, 0.01, 1);
+             INSERT INTO baselines VALUES ('demo-15m', 5, -3.0, 0.05,
+                '{\"bridge_id\":\"demo-15m\",\"values_log10\":[-3.0],\"recent_log10\":[]}', 7);",
+        )
+        .expect("rows");
+    }
+    let store = Store::open(&path).expect("migrates");
+    assert_eq!(store.schema_version().expect("version"), 3);
+    let kept: (f64, bool) = rusqlite::Connection::open(&path)
+        .expect("open")
+        .query_row(
+            "SELECT shift_log10, warning FROM change_log10_peak WHERE crossing_id = 1",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .expect("the old change row");
+    assert_eq!(kept, (-0.2, true));
+    let stored = store.baselines().expect("baselines");
+    assert!(stored.readable.is_empty());
+    assert_eq!(stored.unreadable, vec!["demo-15m".to_string()]);
+    let h = store.history("demo-15m").expect("history");
+    assert_eq!((h.len(), h[0].warning, h[0].statistic), (1, None, None));
     let _ = std::fs::remove_dir_all(dir);
 }
 

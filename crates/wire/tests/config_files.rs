@@ -81,6 +81,31 @@ fn bad_values_name_key_and_allowed_values() {
         .expect_err("misspelt key");
     assert!(e.to_string().contains("axle_spacing"), "{e}");
 
+    // The vehicle section: loads per axle, ascending offsets, sensor axles axle_spacing_m apart.
+    let vehicle = |from: &str, to: &str| {
+        TrailerConfig::from_toml_str(&text.replace(from, to), "t").map_err(invalid_key)
+    };
+    let e = vehicle("31.392, 31.392]", "31.392]").expect_err("a load missing");
+    assert_eq!(e.0, "vehicle.axle_loads_kn");
+    let e = vehicle("5.3, 8.3", "5.3, 5.0").expect_err("offsets not ascending");
+    assert_eq!(e.0, "vehicle.axle_offsets_m[3]");
+    let e = vehicle("sensor_axles = [4, 5]", "sensor_axles = [3, 4]").expect_err("3 m apart");
+    assert_eq!(e.0, "vehicle.sensor_axles");
+    assert!(e.1.contains("axle_spacing_m = 2"), "{}", e.1);
+    let e = vehicle("sensor_axles = [4, 5]", "sensor_axles = [4, 6]").expect_err("no axle 6");
+    assert_eq!(
+        e,
+        (
+            "vehicle.sensor_axles[1]".into(),
+            "an axle number from 1 to 5".into()
+        )
+    );
+    let e = vehicle("[91.139", "[-91.139").expect_err("negative load");
+    assert_eq!(e.0, "vehicle.axle_loads_kn[0]");
+    let start = text.find("[vehicle]").expect("a vehicle section");
+    let without = TrailerConfig::from_toml_str(&text[..start], "t").expect("optional");
+    assert_eq!(without.vehicle, None);
+
     let acq = std::fs::read_to_string(config_dir().join("acquire.toml")).expect("read");
     let e = AcquireConfig::from_toml_str(&acq.replace("kind = \"can\"", "kind = \"usb\""), "a")
         .expect_err("unknown source");

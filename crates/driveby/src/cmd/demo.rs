@@ -22,7 +22,7 @@ pub struct DemoArgs {
     /// Where the database, recordings, logs and plots go.
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// The firmware-config folder (process.toml, bridges.toml, demo/route.toml ...).
+    /// The firmware-config folder (bridges.toml, trailer.toml, demo/process.toml, demo/route.toml ...).
     #[arg(long, default_value = "firmware-config")]
     pub config_dir: PathBuf,
     /// Stream at the recorded rate instead of as fast as possible.
@@ -37,7 +37,7 @@ const ROUTE_DAMPING_PERCENT: [f64; 10] = [2.0, 2.0, 2.0, 2.0, 2.0, 5.0, 5.0, 5.0
 pub fn run(args: &DemoArgs) -> Result<()> {
     let cfg = &args.config_dir;
     let route = cfg.join("demo/route.toml");
-    for needed in [cfg.join("process.toml"), route.clone()] {
+    for needed in [cfg.join("demo/process.toml"), route.clone()] {
         if !needed.is_file() {
             bail!(
                 "missing {}: run the demo from the repository root or pass --config-dir",
@@ -61,7 +61,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let (mut processor, ready) = spawn_logged(
         Command::new(&exe)
             .args(["process", "--log-format", "json", "--config"])
-            .arg(cfg.join("process.toml"))
+            .arg(cfg.join("demo/process.toml"))
             .arg("--db")
             .arg(&db),
         &args.out.join("process.log"),
@@ -215,21 +215,24 @@ fn terminate(child: &mut Child) -> Option<std::process::ExitStatus> {
 
 fn print_table(rows: &[HistoryRow]) {
     println!();
-    println!(" #  true damping  speed    peak f    peak PSD       band power     shift    alarm");
-    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]    [(m/s2)2]    [log10]");
+    println!(
+        " #  true damping  speed    peak f    peak PSD      indicator   change  threshold  alarm"
+    );
+    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]     [ln]       [ln]     [ln]");
     for (i, r) in rows.iter().enumerate() {
         let truth = ROUTE_DAMPING_PERCENT.get(i).copied().unwrap_or(f64::NAN);
         let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
         let sci = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3e}"));
         println!(
-            "{:>2}  {:>8.1}    {:>7.2}  {:>7}   {:>12}   {:>12}   {:>7}   {}",
+            "{:>2}  {:>8.1}    {:>7.2}  {:>7}   {:>12}   {:>9}  {:>7}   {:>7}    {}",
             i + 1,
             truth,
             r.speed_mps,
             opt(r.peak_freq_hz, 2),
             sci(r.peak_psd),
-            sci(r.band_power),
-            opt(r.shift_log10, 3),
+            opt(r.damping_value, 3),
+            opt(r.statistic, 3),
+            opt(r.threshold, 3),
             match r.warning {
                 Some(true) => "WARNING",
                 Some(false) => "-",

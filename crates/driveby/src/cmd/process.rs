@@ -125,10 +125,12 @@ pub fn log_report(r: &CrossingReport) {
             target: "driveby::alarm",
             bridge_id = %r.bridge_id,
             t_enter_ns = r.t_enter_ns,
-            shift_log10 = c.shift_log10,
-            p_value = c.p_value,
+            indicator = c.indicator.name(),
+            statistic = c.statistic,
+            threshold = c.threshold,
             sliding_n = c.sliding_n,
-            "damping indicator shifted beyond the configured level"
+            baseline_n = c.baseline_n,
+            "damping indicator fell below the baseline at matched speed, beyond the alarm threshold"
         );
     }
 }
@@ -247,7 +249,20 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
     let stored = Store::open(&db)
         .and_then(|s| s.baselines())
         .with_context(|| format!("opening the results store {}", db.display()))?;
-    processor.restore_baselines(&stored);
+    for bridge in &stored.unreadable {
+        tracing::warn!(
+            bridge_id = %bridge,
+            "stored baseline is of an older format; the bridge builds a new one"
+        );
+    }
+    for refused in processor.restore_baselines(&stored.readable) {
+        tracing::warn!(%refused, "stored baseline not restored; the bridge builds a new one");
+    }
+    tracing::info!(
+        indicator = processor.indicator().name(),
+        restored = stored.readable.len(),
+        "damping indicator"
+    );
     let writer = StoreWriter::spawn(&db, config.store.queue)
         .with_context(|| format!("starting the store writer on {}", db.display()))?;
     let node = live::create_node(&config.service.node_name).context("iceoryx2 node")?;

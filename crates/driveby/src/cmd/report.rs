@@ -1,6 +1,8 @@
 //! `driveby report --bridge ID`: a bridge's crossing history from the results store as a
-//! table, a PNG trend plot of the damping indicator (log10 peak PSD) with the baseline band
-//! (mean ± 2 std), and the PSD plot of one crossing (`--crossing ID`, else the latest complete).
+//! table, a PNG trend plot of the damping indicator (ln of the peak over the moving-load
+//! prediction, or ln peak PSD without the vehicle's axles) with the baseline band (mean ± 2 std)
+//! and the alarmed crossings marked, and the PSD plot of one crossing (`--crossing ID`, else the
+//! latest complete).
 
 use std::path::{Path, PathBuf};
 
@@ -39,7 +41,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         );
     }
     println!(
-        "{:>5} {:>16} {:<11} {:>5} {:>7} {:>8} {:>11} {:>8} {:>8} {:>4}  flags",
+        "{:>5} {:>16} {:<11} {:>5} {:>7} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  flags",
         "id",
         "t_enter_ns",
         "outcome",
@@ -48,12 +50,14 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         "f_pk Hz",
         "peak_psd",
         "truth%",
-        "shift",
+        "indicator",
+        "stat",
+        "thresh",
         "warn"
     );
     for r in &rows {
         println!(
-            "{:>5} {:>16} {:<11} {:>5} {:>7.2} {:>8} {:>11} {:>8} {:>8} {:>4}  {}",
+            "{:>5} {:>16} {:<11} {:>5} {:>7.2} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  {}",
             r.id,
             r.t_enter_ns,
             r.outcome,
@@ -63,7 +67,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             r.peak_psd.map_or("-".into(), |p| format!("{p:.3e}")),
             r.truth_damping
                 .map_or("-".into(), |d| format!("{:.2}", 100.0 * d)),
-            r.shift_log10.map_or("-".into(), |s| format!("{s:+.3}")),
+            r.damping_value.map_or("-".into(), |v| format!("{v:.3}")),
+            r.statistic.map_or("-".into(), |s| format!("{s:+.3}")),
+            r.threshold.map_or("-".into(), |t| format!("{t:.3}")),
             match r.warning {
                 Some(true) => "YES",
                 Some(false) => "no",
@@ -89,6 +95,7 @@ pub fn write_plots(
     let _ = crate::plot_style::ensure_font();
     let band = store
         .baselines()?
+        .readable
         .into_iter()
         .find(|b| b.bridge_id == bridge)
         .and_then(|b| b.band());
@@ -162,11 +169,20 @@ fn trend_plot(
         .iter()
         .enumerate()
         .filter_map(|(i, r)| {
-            r.peak_psd
-                .filter(|p| *p > 0.0 && r.complete)
-                .map(|p| (i as f64, p.log10()))
+            r.damping_value
+                .filter(|v| v.is_finite() && r.complete)
+                .map(|v| (i as f64, v))
         })
         .collect();
+    let alarmed: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|p| rows[p.0 as usize].warning == Some(true))
+        .collect();
+    let y_desc = match rows.iter().find_map(|r| r.damping_indicator.as_deref()) {
+        Some("paper_peak") => "ln peak PSD [(m/s²)²/Hz]",
+        _ => "ln(peak PSD / predicted peak) [arbitrary offset]",
+    };
     let n = rows.len().max(2) as f64;
     let (mut lo, mut hi) = pts
         .iter()
@@ -178,7 +194,7 @@ fn trend_plot(
         hi = hi.max(m + 2.0 * s);
     }
     if !lo.is_finite() {
-        (lo, hi) = (-4.0, -2.0);
+        (lo, hi) = (-1.0, 1.0);
     }
     let pad = 0.1 * (hi - lo).max(0.1);
     save_png(path, |root| {
@@ -196,7 +212,7 @@ fn trend_plot(
         chart
             .configure_mesh()
             .x_desc("crossing (order in the store)")
-            .y_desc("log10 peak PSD [(m/s²)²/Hz]")
+            .y_desc(y_desc)
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
@@ -219,9 +235,13 @@ fn trend_plot(
             .draw_series(LineSeries::new(pts.iter().copied(), BLACK.stroke_width(1)))
             .map_err(e)?;
         chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, RED.filled())))
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLACK.filled())))
             .map_err(e)?
             .label("complete crossings");
+        chart
+            .draw_series(alarmed.iter().map(|&p| Circle::new(p, 6, RED.filled())))
+            .map_err(e)?
+            .label("alarm");
         Ok(())
     })
 }

@@ -32,8 +32,22 @@ pub struct HistoryRow {
     pub band_power: Option<f64>,
     pub truth_damping: Option<f64>,
     pub flags: Option<String>,
-    pub shift_log10: Option<f64>,
+    /// The damping indicator (crate::damping) and which one it is.
+    pub damping_indicator: Option<String>,
+    pub damping_value: Option<f64>,
+    /// Change against the baseline: statistic, its alarm threshold, and whether it alarmed.
+    pub statistic: Option<f64>,
+    pub threshold: Option<f64>,
     pub warning: Option<bool>,
+}
+
+/// The stored baselines.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StoredBaselines {
+    pub readable: Vec<BaselineSnapshot>,
+    /// Bridges whose stored baseline this version cannot read (one of an older indicator):
+    /// they build a new baseline from their next crossings.
+    pub unreadable: Vec<String>,
 }
 
 /// An open results database.
@@ -123,10 +137,34 @@ impl Store {
                 q.gnss.max_dead_reckoning_s
             ],
         )?;
+        if let Some(d) = &r.damping {
+            tx.execute(
+                "INSERT INTO damping VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![
+                    id,
+                    d.kind.name(),
+                    d.value,
+                    d.peak_psd,
+                    d.predicted_peak_psd,
+                    d.samples as i64
+                ],
+            )?;
+        }
         if let Some(c) = &r.change {
             tx.execute(
-                "INSERT INTO change VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                params![id, c.value_log10, c.z, c.shift_log10, c.p_value, c.warning],
+                "INSERT INTO change VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+                params![
+                    id,
+                    c.indicator.name(),
+                    c.value,
+                    c.expected,
+                    c.speed_mps,
+                    c.baseline_n as i64,
+                    c.sliding_n as i64,
+                    c.statistic,
+                    c.threshold,
+                    c.warning
+                ],
             )?;
         }
         tx.commit()?;
@@ -138,29 +176,35 @@ impl Store {
         let json = serde_json::to_string(b).map_err(|e| ProcessError::Window(e.to_string()))?;
         let band = b.band();
         self.conn.execute(
-            "INSERT INTO baselines VALUES (?1, ?2, ?3, ?4, ?5, ?6)
-             ON CONFLICT (bridge_id) DO UPDATE SET n = ?2, mean_log10 = ?3, std_log10 = ?4,
-                snapshot_json = ?5, updated_ns = ?6",
+            "INSERT INTO baselines (bridge_id, n, mean, std, snapshot_json, updated_ns, indicator)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)
+             ON CONFLICT (bridge_id) DO UPDATE SET n = ?2, mean = ?3, std = ?4,
+                snapshot_json = ?5, updated_ns = ?6, indicator = ?7",
             params![
                 b.bridge_id,
-                b.values_log10.len() as i64,
+                b.values.len() as i64,
                 band.map(|x| x.0),
                 band.map(|x| x.1),
                 json,
-                t_ns as i64
+                t_ns as i64,
+                b.indicator.name()
             ],
         )?;
         Ok(())
     }
 
-    /// All stored baselines.
-    pub fn baselines(&self) -> Result<Vec<BaselineSnapshot>> {
-        let mut stmt = self.conn.prepare("SELECT snapshot_json FROM baselines")?;
-        let rows = stmt.query_map([], |r| r.get::<_, String>(0))?;
-        let mut out = Vec::new();
+    /// All stored baselines, and the bridges whose stored baseline cannot be read.
+    pub fn baselines(&self) -> Result<StoredBaselines> {
+        let mut stmt = self
+            .conn
+            .prepare("SELECT bridge_id, snapshot_json FROM baselines ORDER BY bridge_id")?;
+        let rows = stmt.query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?)))?;
+        let mut out = StoredBaselines::default();
         for row in rows {
-            if let Ok(b) = serde_json::from_str(&row?) {
-                out.push(b);
+            let (bridge, json) = row?;
+            match serde_json::from_str(&json) {
+                Ok(b) => out.readable.push(b),
+                Err(_) => out.unreadable.push(bridge),
             }
         }
         Ok(out)
@@ -177,10 +221,12 @@ impl Store {
     pub fn history(&self, bridge_id: &str) -> Result<Vec<HistoryRow>> {
         let mut stmt = self.conn.prepare(
             "SELECT c.id, c.t_enter_ns, c.outcome, c.complete, c.speed_mps, i.peak_freq_hz,
-                    i.peak_psd, i.band_power, c.truth_damping, q.flags, ch.shift_log10, ch.warning
+                    i.peak_psd, i.band_power, c.truth_damping, q.flags, d.indicator, d.value,
+                    ch.statistic, ch.threshold, ch.warning
              FROM crossings c
              LEFT JOIN indicators i ON i.crossing_id = c.id
              LEFT JOIN quality q ON q.crossing_id = c.id
+             LEFT JOIN damping d ON d.crossing_id = c.id
              LEFT JOIN change ch ON ch.crossing_id = c.id
              WHERE c.bridge_id = ?1 ORDER BY c.t_enter_ns, c.id",
         )?;
@@ -196,8 +242,11 @@ impl Store {
                 band_power: r.get(7)?,
                 truth_damping: r.get(8)?,
                 flags: r.get(9)?,
-                shift_log10: r.get(10)?,
-                warning: r.get(11)?,
+                damping_indicator: r.get(10)?,
+                damping_value: r.get(11)?,
+                statistic: r.get(12)?,
+                threshold: r.get(13)?,
+                warning: r.get(14)?,
             })
         })?;
         Ok(rows.collect::<rusqlite::Result<Vec<_>>>()?)

@@ -62,6 +62,33 @@ pub const MIGRATIONS: &[&str] = &[
         p_value REAL,
         warning INTEGER NOT NULL
      );",
+    // 3: the excitation-normalised damping indicator and its speed-matched change statistic
+    // (docs/study-detection). The log10-peak change rows are kept under their own name; the
+    // baselines' statistics lose their unit in the column name, and say their indicator.
+    "ALTER TABLE change RENAME TO change_log10_peak;
+     CREATE TABLE damping (
+        crossing_id INTEGER PRIMARY KEY REFERENCES crossings (id) ON DELETE CASCADE,
+        indicator TEXT NOT NULL,
+        value REAL NOT NULL,
+        peak_psd REAL NOT NULL,
+        predicted_peak_psd REAL,
+        samples INTEGER NOT NULL
+     );
+     CREATE TABLE change (
+        crossing_id INTEGER PRIMARY KEY REFERENCES crossings (id) ON DELETE CASCADE,
+        indicator TEXT NOT NULL,
+        value REAL NOT NULL,
+        expected REAL NOT NULL,
+        speed_mps REAL NOT NULL,
+        baseline_n INTEGER NOT NULL,
+        sliding_n INTEGER NOT NULL,
+        statistic REAL NOT NULL,
+        threshold REAL NOT NULL,
+        warning INTEGER NOT NULL
+     );
+     ALTER TABLE baselines RENAME COLUMN mean_log10 TO mean;
+     ALTER TABLE baselines RENAME COLUMN std_log10 TO std;
+     ALTER TABLE baselines ADD COLUMN indicator TEXT;",
 ];
 
 /// The schema version this program writes.

@@ -20,7 +20,7 @@ pub use process::{
     AnalysisConfig, BaselineConfig, BufferConfig, DetectorConfig, ProcessConfig, PsdMethod,
     ReportServiceConfig, StoreConfig,
 };
-pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig};
+pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig, VehicleConfig};
 
 /// A configuration file that could not be read, parsed or accepted.
 #[derive(Debug, Error)]

@@ -99,11 +99,9 @@ pub struct BaselineConfig {
     pub crossings: usize,
     /// Recent crossings compared with the baseline as a set.
     pub sliding: usize,
-    /// Warn when the sliding mean of log10(peak PSD) departs from the baseline mean by more
-    /// than this (0.1 = a factor 10^0.1 = 1.26 in peak PSD).
-    pub warn_log10_shift: f64,
-    /// ...and the two-sample test's p-value is below this.
-    pub alpha: f64,
+    /// Share of comparisons that alarm on an unchanged bridge: the alarm threshold is this
+    /// upper quantile of the change statistic over splits of the bridge's own baseline.
+    pub false_alarm_rate: f64,
 }
 
 /// The SQLite results store.
@@ -189,10 +187,9 @@ impl Default for BufferConfig {
 impl Default for BaselineConfig {
     fn default() -> Self {
         Self {
-            crossings: 5,
-            sliding: 5,
-            warn_log10_shift: 0.1,
-            alpha: 0.05,
+            crossings: 50,
+            sliding: 20,
+            false_alarm_rate: 0.05,
         }
     }
 }
@@ -301,8 +298,17 @@ impl ProcessConfig {
             b.sliding,
             "2 to 10000",
         )?;
-        c.range("baseline.warn_log10_shift", b.warn_log10_shift, 0.0, 10.0)?;
-        c.range("baseline.alpha", b.alpha, 0.0, 1.0)?;
+        c.require(
+            b.crossings >= b.sliding + 2,
+            "baseline.crossings",
+            b.crossings,
+            format!(
+                "at least baseline.sliding + 2 = {} (the alarm threshold comes from splitting \
+                 the baseline into a pseudo-baseline and a pseudo-current set)",
+                b.sliding + 2
+            ),
+        )?;
+        c.range("baseline.false_alarm_rate", b.false_alarm_rate, 0.001, 0.5)?;
         c.require(
             !self.store.path.trim().is_empty(),
             "store.path",

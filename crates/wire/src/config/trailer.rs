@@ -1,5 +1,6 @@
-//! trailer.toml: axle spacing, which sensor node sits on which axle, per-node calibration and
-//! where the GNSS antenna is relative to the front trailer axle.
+//! trailer.toml: axle spacing, which sensor node sits on which axle, per-node calibration,
+//! where the GNSS antenna is relative to the front trailer axle, and the whole vehicle's axles
+//! and static loads (for the processor's excitation-normalised damping indicator).
 
 use std::path::Path;
 
@@ -19,6 +20,108 @@ pub struct TrailerConfig {
     /// One entry per accelerometer node (`[[node]]` tables).
     #[serde(rename = "node")]
     pub nodes: Vec<NodeConfig>,
+    /// The whole vehicle as moving loads; without it the processor falls back to the paper's
+    /// peak PSD as its damping indicator.
+    #[serde(default)]
+    pub vehicle: Option<VehicleConfig>,
+}
+
+/// The whole vehicle (truck and trailer) as a row of moving axle loads, front to rear.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// Each axle's distance behind the vehicle's first axle, m (the first is 0).
+    pub axle_offsets_m: Vec<f64>,
+    /// Each axle's static load, kN.
+    pub axle_loads_kn: Vec<f64>,
+    /// Numbers (1 = the first axle) of the axles carrying the front and the rear sensor node.
+    pub sensor_axles: [usize; 2],
+}
+
+impl VehicleConfig {
+    /// The paper's truck-trailer as the simulator's preset builds it: a three-axle rigid truck
+    /// and a two-axle trailer whose axles (4 and 5) carry the sensors. The loads are the
+    /// preset's static solution (its sprung masses spread over the axles through the springs).
+    pub fn truck_trailer() -> Self {
+        Self {
+            axle_offsets_m: vec![0.0, 4.0, 5.3, 8.3, 10.3],
+            axle_loads_kn: vec![91.139, 117.122, 86.039, 31.392, 31.392],
+            sensor_axles: [4, 5],
+        }
+    }
+
+    /// Offsets of the front and rear sensor axles behind the first axle, m (after validation).
+    pub fn sensor_offsets_m(&self) -> [f64; 2] {
+        let at = |k: usize| {
+            self.axle_offsets_m
+                .get(k.wrapping_sub(1))
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
+        [at(self.sensor_axles[0]), at(self.sensor_axles[1])]
+    }
+
+    /// Static loads in N.
+    pub fn loads_n(&self) -> Vec<f64> {
+        self.axle_loads_kn.iter().map(|kn| kn * 1e3).collect()
+    }
+
+    fn validate(&self, c: &Check<'_>, axle_spacing_m: f64) -> Result<(), ConfigError> {
+        let n = self.axle_offsets_m.len();
+        c.require(
+            n >= 2,
+            "vehicle.axle_offsets_m",
+            format!("{n} axles"),
+            "at least the two sensor axles",
+        )?;
+        c.require(
+            self.axle_loads_kn.len() == n,
+            "vehicle.axle_loads_kn",
+            format!("{} loads", self.axle_loads_kn.len()),
+            format!("one per axle ({n})"),
+        )?;
+        c.require(
+            self.axle_offsets_m[0] == 0.0,
+            "vehicle.axle_offsets_m[0]",
+            self.axle_offsets_m[0],
+            "0 (offsets are measured from the first axle)",
+        )?;
+        for i in 1..n {
+            let key = format!("vehicle.axle_offsets_m[{i}]");
+            c.range(&key, self.axle_offsets_m[i], 0.0, 100.0)?;
+            c.require(
+                self.axle_offsets_m[i] > self.axle_offsets_m[i - 1],
+                key,
+                self.axle_offsets_m[i],
+                "more than the axle before it (front to rear)",
+            )?;
+        }
+        for (i, load) in self.axle_loads_kn.iter().enumerate() {
+            c.range(&format!("vehicle.axle_loads_kn[{i}]"), *load, 0.1, 500.0)?;
+        }
+        let [front, rear] = self.sensor_axles;
+        for (i, k) in [front, rear].into_iter().enumerate() {
+            c.require(
+                (1..=n).contains(&k),
+                format!("vehicle.sensor_axles[{i}]"),
+                k,
+                format!("an axle number from 1 to {n}"),
+            )?;
+        }
+        c.require(
+            rear > front,
+            "vehicle.sensor_axles",
+            format!("[{front}, {rear}]"),
+            "the front sensor axle first, then the rear one",
+        )?;
+        let [f, r] = self.sensor_offsets_m();
+        c.require(
+            ((r - f) - axle_spacing_m).abs() <= 0.01,
+            "vehicle.sensor_axles",
+            format!("axles {} m apart", r - f),
+            format!("axles axle_spacing_m = {axle_spacing_m} m apart (within 0.01 m)"),
+        )
+    }
 }
 
 /// Antenna offset from the point on the road under the middle of the front trailer axle.
@@ -93,6 +196,7 @@ impl Default for TrailerConfig {
                     calibration: Calibration::default(),
                 },
             ],
+            vehicle: Some(VehicleConfig::truck_trailer()),
         }
     }
 }
@@ -119,6 +223,9 @@ impl TrailerConfig {
         c.range("gnss_antenna.forward_m", a.forward_m, -50.0, 50.0)?;
         c.range("gnss_antenna.left_m", a.left_m, -5.0, 5.0)?;
         c.range("gnss_antenna.up_m", a.up_m, -1.0, 10.0)?;
+        if let Some(v) = &self.vehicle {
+            v.validate(&c, self.axle_spacing_m)?;
+        }
         for (i, n) in self.nodes.iter().enumerate() {
             c.require(n.id != 0, format!("node[{i}].id"), n.id, "1 to 255")?;
             let dup = self.nodes[..i].iter().any(|m| m.id == n.id);

@@ -1,0 +1,133 @@
+//! The damping indicator the baselines compare, chosen by docs/study-detection: the peak of the
+//! difference PSD near f1 over the rear sensor's time on the deck, divided by the peak the
+//! vehicle's axle loads alone would excite at the crossing's speed (a moving-load prediction
+//! with a fixed, assumed damping), as a natural logarithm. Speed moves the raw peak more than
+//! an order of magnitude over 18-22 m/s; the ratio carries much less of it, and the baseline
+//! comparison at matched speed (crate::baseline) removes what is left.
+//!
+//! Without the vehicle's axles in trailer.toml the indicator falls back to ln of the paper's
+//! peak PSD over the whole window.
+
+use driveby_dsp::excitation::{ModeOne, MovingLoads, predicted_difference};
+use driveby_dsp::indicators::{Band, find_peak};
+use driveby_dsp::psd::{PeriodogramOptions, PsdEngine};
+use driveby_wire::config::{BridgeEntry, VehicleConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ProcessError, Result};
+
+/// Damping ratio the prediction assumes (a design value, not the state being watched).
+pub const ASSUMED_DAMPING: f64 = 0.02;
+
+/// Fewest samples of the rear sensor on the deck that make a spectrum worth reading.
+const MIN_DECK_SAMPLES: usize = 64;
+
+/// Which quantity a damping indicator is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IndicatorKind {
+    /// ln(peak / predicted peak) over the rear sensor's time on the deck (the default).
+    ExcitationNorm,
+    /// ln(the paper's peak PSD) over the whole window (no vehicle in trailer.toml).
+    PaperPeak,
+}
+
+impl IndicatorKind {
+    /// The name used in logs and the store.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ExcitationNorm => "excitation_norm",
+            Self::PaperPeak => "paper_peak",
+        }
+    }
+}
+
+/// One crossing's damping indicator.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DampingIndicator {
+    pub kind: IndicatorKind,
+    /// ln(peak_psd / predicted_peak_psd), or ln(peak_psd) for the paper's peak.
+    pub value: f64,
+    /// Highest difference-PSD bin in the band over the indicator's window, (m/s²)²/Hz.
+    pub peak_psd: f64,
+    /// The same for the moving-load prediction at the crossing's speed (arbitrary scale).
+    pub predicted_peak_psd: Option<f64>,
+    /// Samples of the indicator's window.
+    pub samples: usize,
+}
+
+/// The aligned difference of one crossing as [`crate::analysis`] made it.
+#[derive(Debug, Clone, Copy)]
+pub struct AlignedDifference<'a> {
+    /// `rear(t) - front(t - lag)`, sampled at `fs_hz` from `t0_ns`.
+    pub diff: &'a [f64],
+    pub t0_ns: u64,
+    pub fs_hz: f64,
+}
+
+/// The excitation-normalised indicator of a crossing at `speed_mps` whose rear sensor axle was
+/// on the deck over `rear_on_deck_ns` (entry, exit).
+pub fn excitation_norm(
+    aligned: AlignedDifference<'_>,
+    rear_on_deck_ns: (u64, u64),
+    speed_mps: f64,
+    bridge: &BridgeEntry,
+    vehicle: &VehicleConfig,
+    band: Band,
+    engine: &mut PsdEngine,
+) -> Result<DampingIndicator> {
+    let AlignedDifference { diff, t0_ns, fs_hz } = aligned;
+    let index = |t_ns: u64| (t_ns.saturating_sub(t0_ns) as f64 * 1e-9 * fs_hz).round() as usize;
+    let (first, last) = (
+        index(rear_on_deck_ns.0),
+        index(rear_on_deck_ns.1).min(diff.len()),
+    );
+    if last < first + MIN_DECK_SAMPLES {
+        return Err(ProcessError::Window(format!(
+            "the rear sensor's time on the deck holds {} aligned samples (fewer than {})",
+            last.saturating_sub(first),
+            MIN_DECK_SAMPLES
+        )));
+    }
+    let on_deck = &diff[first..last];
+    let paper = PeriodogramOptions::paper();
+    let measured = find_peak(&engine.periodogram(on_deck, fs_hz, &paper)?, band)?.bin_psd;
+    let f1_hz = bridge
+        .expected_f1_hz
+        .unwrap_or(0.5 * (band.lo_hz + band.hi_hz));
+    let mode = ModeOne {
+        span_m: bridge.span_m,
+        f1_hz,
+        damping_ratio: ASSUMED_DAMPING,
+    };
+    let loads = MovingLoads {
+        offsets_m: vehicle.axle_offsets_m.clone(),
+        loads_n: vehicle.loads_n(),
+    };
+    let [front_m, rear_m] = vehicle.sensor_offsets_m();
+    let predicted = predicted_difference(&mode, &loads, speed_mps, fs_hz, front_m, rear_m)?;
+    let predicted = find_peak(&engine.periodogram(&predicted, fs_hz, &paper)?, band)?.bin_psd;
+    if !(measured > 0.0 && predicted > 0.0) {
+        return Err(ProcessError::Window(format!(
+            "no power at the peak (measured {measured:e}, predicted {predicted:e})"
+        )));
+    }
+    Ok(DampingIndicator {
+        kind: IndicatorKind::ExcitationNorm,
+        value: (measured / predicted).ln(),
+        peak_psd: measured,
+        predicted_peak_psd: Some(predicted),
+        samples: on_deck.len(),
+    })
+}
+
+/// The fallback indicator: ln of the paper's peak PSD over the whole window.
+pub fn paper_peak(peak_psd: f64, samples: usize) -> Option<DampingIndicator> {
+    (peak_psd > 0.0 && peak_psd.is_finite()).then(|| DampingIndicator {
+        kind: IndicatorKind::PaperPeak,
+        value: peak_psd.ln(),
+        peak_psd,
+        predicted_peak_psd: None,
+        samples,
+    })
+}
