@@ -49,8 +49,24 @@ fn quick_study_writes_report_json_and_figures_reproducibly() {
         best["crossings_needed"].is_null() || best["crossings_needed"].is_u64(),
         "{h}"
     );
+    // The processor's own alarm ran on the study's crossings: a rate for the unchanged bridge
+    // and for the headline change, with the design the quick plan ships.
+    let alarm = &h["processor_alarm"];
+    assert_eq!(alarm["indicator"], "excitation_norm_speed_matched", "{h}");
+    assert_eq!(
+        (
+            alarm["baseline_crossings"].as_u64(),
+            alarm["sliding"].as_u64()
+        ),
+        (Some(5), Some(2))
+    );
+    for key in ["false_alarm_rate", "detection_rate"] {
+        let r = alarm[key].as_f64().unwrap_or(f64::NAN);
+        assert!((0.0..=1.0).contains(&r), "{key}: {h}");
+    }
     let report = std::fs::read_to_string(a.join("REPORT.md")).expect("report");
     assert!(report.contains("## Headline") && report.contains("paper_peak_psd"));
+    assert!(report.contains("## The processor's alarm, as shipped"));
 
     let b = out_dir("b");
     detection::run(&detection::DetectionArgs {

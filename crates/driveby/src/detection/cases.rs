@@ -121,6 +121,10 @@ pub struct Plan {
     /// Size of the long-established baseline of the second design (baseline of this many
     /// crossings against N current ones).
     pub reference_baseline: usize,
+    /// The processor's shipped design, checked with its own alarm (detection::deployed): a
+    /// baseline of this many distinct crossings and a sliding set of `deployed_sliding`.
+    pub deployed_baseline: usize,
+    pub deployed_sliding: usize,
 }
 
 fn case(span_m: f64, road: RoadClass, mismatch: f64, pool: usize) -> Case {
@@ -152,6 +156,8 @@ impl Plan {
             false_alarm_rate: 0.05,
             required_detection: 0.95,
             reference_baseline: 50,
+            deployed_baseline: 50,
+            deployed_sliding: 20,
         }
     }
 
@@ -166,6 +172,8 @@ impl Plan {
             false_alarm_rate: 0.05,
             required_detection: 0.95,
             reference_baseline: 10,
+            deployed_baseline: 5,
+            deployed_sliding: 2,
         }
     }
 }

@@ -3,10 +3,12 @@
 //!
 //! Pipeline: [`cases`] (what is simulated) → [`pool`] (every crossing simulated once, reduced
 //! to [`features`]) → [`trials`] (resampled baseline/current sets, every [`indicators`]
-//! statistic, ROC area and detection rate at 5 % false alarms) → [`report`] (detection.json,
-//! REPORT.md) and [`plot`] (PNG figures).
+//! statistic, ROC area and detection rate at 5 % false alarms) and [`deployed`] (the processor's
+//! own self-calibrated alarm on the same crossings) → [`report`] (detection.json, REPORT.md) and
+//! [`plot`] (PNG figures).
 
 pub mod cases;
+pub mod deployed;
 pub mod features;
 pub mod indicators;
 pub mod plot;
@@ -84,6 +86,8 @@ pub fn run(args: &DetectionArgs) -> Result<()> {
             Some(plan.reference_baseline),
         )
         .with_context(|| format!("reference-baseline trials of {}", case.id))?;
+        let deployed = deployed::run_case(&pool, &plan, i, &case.id, args.seed)
+            .with_context(|| format!("the processor's alarm on {}", case.id))?;
         timing.trials_s += t1.elapsed().as_secs_f64();
         eprintln!(
             "detection: {} done ({:.1} s so far)",
@@ -95,6 +99,7 @@ pub fn run(args: &DetectionArgs) -> Result<()> {
             &pool,
             trials,
             reference,
+            deployed,
             &plan,
         ));
     }

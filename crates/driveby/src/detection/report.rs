@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use super::Timing;
 use super::cases::{Case, HEADLINE_STATE, Plan, STATES};
+use super::deployed::DeployedRow;
 use super::indicators::{Indicator, Target};
 use super::pool::Pool;
 use super::trials::{CaseTrials, cell, crossings_needed, sig4};
@@ -48,6 +49,8 @@ pub struct CaseOutcome {
     /// The second design: a baseline of `plan.reference_baseline` crossings against N current.
     pub reference_needed: Vec<NeededRow>,
     pub reference_trials: CaseTrials,
+    /// The processor's own alarm, per state (the baseline state's row: false alarms).
+    pub deployed: Vec<DeployedRow>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -70,6 +73,7 @@ impl CaseOutcome {
         pool: &Pool,
         trials: CaseTrials,
         reference_trials: CaseTrials,
+        deployed: Vec<DeployedRow>,
         plan: &Plan,
     ) -> Self {
         let states = STATES
@@ -139,6 +143,7 @@ impl CaseOutcome {
             trials,
             reference_needed,
             reference_trials,
+            deployed,
         }
     }
 
@@ -269,6 +274,17 @@ pub struct Headline {
     /// rate over all N and both designs.
     pub recommended_indicator: &'static str,
     pub recommended_mean_detection: f64,
+    /// The processor's shipped alarm on the headline case: false alarms and detection.
+    pub processor_alarm: ProcessorAlarm,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessorAlarm {
+    pub indicator: &'static str,
+    pub baseline_crossings: usize,
+    pub sliding: usize,
+    pub false_alarm_rate: Option<f64>,
+    pub detection_rate: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -326,6 +342,21 @@ impl Study {
             },
             recommended_indicator: rec.name(),
             recommended_mean_detection: sig4(rec_rate),
+            processor_alarm: {
+                let rate = |st: &str| {
+                    head.deployed
+                        .iter()
+                        .find(|r| r.state == st)
+                        .map(|r| sig4(r.alarms.rate))
+                };
+                ProcessorAlarm {
+                    indicator: Indicator::ExcitationNormSpeedMatched.name(),
+                    baseline_crossings: plan.deployed_baseline,
+                    sliding: plan.deployed_sliding,
+                    false_alarm_rate: rate(STATES[0].id),
+                    detection_rate: rate(state),
+                }
+            },
             with_reference_baseline: {
                 let (rb, rn) = best_in(head, state, None, true);
                 ReferenceHeadline {

@@ -76,12 +76,18 @@ pub fn advice(study: &Study, plan: &Plan) -> String {
         "Change statistic over a baseline set B and a current set C: `median(B) - median(C)` \
          for a `*_median` winner, `mean(B) - mean(C)` otherwise (for `*_speed_matched`: \
          `-driveby_dsp::normalise::speed_matched_change(B_values, B_speeds, C_values, \
-         C_speeds)`). Alarm when it exceeds `driveby_dsp::roc::threshold_at_far(&null, 0.05)`, \
-         `null` holding the statistic of baseline-against-baseline draws (with replacement, the \
-         same set sizes) from the bridge's own baseline crossings; state the power with \
-         `driveby_dsp::roc::Proportion::wilson`. Collect a baseline of {} crossings or more: it \
-         lowers the current crossings needed (second column above).",
+         C_speeds)`). Alarm when it exceeds the upper 5 % of the same statistic over random \
+         splits of the bridge's own baseline into a pseudo-baseline and a pseudo-current set of \
+         C's size (`driveby_dsp::normalise::speed_matched_null`, then \
+         `driveby_dsp::roc::threshold_at_far`). Collect a baseline of {} crossings or more: it \
+         lowers the current crossings needed (second column above).\n",
         plan.reference_baseline
+    );
+    let _ = writeln!(
+        s,
+        "`driveby process` does exactly this (crates/process: `damping`, `baseline`), with the \
+         vehicle from trailer.toml `[vehicle]`; the section \"The processor's alarm, as \
+         shipped\" above measures its false alarms and detections on this study's crossings."
     );
     s
 }

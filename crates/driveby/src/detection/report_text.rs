@@ -86,6 +86,8 @@ pub fn markdown(study: &Study, plan: &Plan) -> String {
         study.timing.output_s
     );
 
+    processor_alarm(&mut s, study, plan);
+
     let _ = writeln!(s, "## Set-up\n");
     let _ = writeln!(
         s,
@@ -205,6 +207,41 @@ pub fn markdown(study: &Study, plan: &Plan) -> String {
     }
     let _ = writeln!(s, "\n{}", super::report_notes::notes(study, plan));
     s
+}
+
+/// The processor's own alarm (detection::deployed) on every case: alarm rates per state.
+fn processor_alarm(out: &mut String, study: &Study, plan: &Plan) {
+    let p = &study.headline.processor_alarm;
+    let _ = writeln!(out, "## The processor's alarm, as shipped\n");
+    let _ = writeln!(
+        out,
+        "`driveby process` compares `{}` over the last {} crossings with a baseline of the first \
+         {} and sets its threshold from splits of that baseline alone (no independent null \
+         trials, which a bridge owner does not have). Run on this study's crossings, {} trials \
+         per case, each with a baseline of distinct crossings and a sliding set drawn from one \
+         state: the share of trials that alarm [95 % CI]. The first column is the false-alarm \
+         rate (target {:.0} %).\n",
+        p.indicator,
+        p.sliding,
+        p.baseline_crossings,
+        plan.trials,
+        100.0 * plan.false_alarm_rate
+    );
+    let _ = write!(out, "| case |");
+    for st in STATES {
+        let _ = write!(out, " {} |", st.id);
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(out, "|---|{}", "---|".repeat(STATES.len()));
+    for o in &study.cases {
+        let _ = write!(out, "| {} |", o.case.id);
+        for row in &o.deployed {
+            let a = row.alarms;
+            let _ = write!(out, " {:.2} [{:.2}-{:.2}] |", a.rate, a.lo, a.hi);
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
 }
 
 fn short_n(n: Option<usize>, max: usize) -> String {

@@ -1,0 +1,101 @@
+//! The processor's alarm as it runs on the trailer, checked on the study's crossings. The
+//! trials in [`super::trials`] read detection at a threshold fixed from hundreds of independent
+//! null trials, which no bridge owner has; the processor instead calibrates its threshold on the
+//! bridge's own baseline (driveby_process::baseline::alarm_threshold). Here each trial gives the
+//! processor one baseline of distinct crossings and one sliding set, through the processor's own
+//! functions, and counts how often it alarms: on the unchanged bridge (its real false-alarm
+//! rate) and after each change (its real detection rate).
+
+use anyhow::{Context as _, Result};
+use driveby_dsp::roc::Proportion;
+use driveby_process::baseline::{alarm_threshold, change_statistic};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::cases::{Plan, STATES};
+use super::features::Features;
+use super::pool::Pool;
+use super::rng::Rng;
+
+/// The processor's alarm over one state of one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeployedRow {
+    pub state: &'static str,
+    pub baseline_crossings: usize,
+    pub sliding: usize,
+    /// Alarms with the current set drawn from this state (from the baseline state: false alarms).
+    pub alarms: Proportion,
+}
+
+/// The indicator the processor compares, and the crossing's speed.
+fn point(f: &Features) -> (f64, f64) {
+    ((f.peak_psd / f.predicted_peak_psd).ln(), f.speed_mps)
+}
+
+/// `n` distinct crossings of `pool` not among `taken` (a partial shuffle of the free ones).
+fn distinct(pool: &[Features], taken: &[usize], n: usize, rng: &mut Rng) -> Vec<usize> {
+    let mut free: Vec<usize> = (0..pool.len()).filter(|i| !taken.contains(i)).collect();
+    for k in 0..n.min(free.len()) {
+        let j = k + rng.index(free.len() - k);
+        free.swap(k, j);
+    }
+    free.truncate(n);
+    free
+}
+
+fn split(pool: &[Features], idx: &[usize]) -> (Vec<f64>, Vec<f64>) {
+    idx.iter().map(|&i| point(&pool[i])).unzip()
+}
+
+/// Runs the processor's alarm `plan.trials` times on one case's pools.
+pub fn run_case(
+    pool: &Pool,
+    plan: &Plan,
+    case_index: usize,
+    case_id: &str,
+    seed: u64,
+) -> Result<Vec<DeployedRow>> {
+    let (nb, m) = (plan.deployed_baseline, plan.deployed_sliding);
+    let base_pool = &pool.states[0];
+    if nb + m > base_pool.len() {
+        anyhow::bail!(
+            "{case_id}: a baseline of {nb} and a sliding set of {m} need {} distinct baseline \
+             crossings; the pool has {}",
+            nb + m,
+            base_pool.len()
+        );
+    }
+    // Per trial: alarm (true/false) for each state's sliding set against one baseline.
+    let alarms: Vec<Vec<bool>> = (0..plan.trials)
+        .into_par_iter()
+        .map(|t| -> Result<Vec<bool>> {
+            let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &[case_index as u64, t as u64]);
+            let base = distinct(base_pool, &[], nb, &mut rng);
+            let (bv, bs) = split(base_pool, &base);
+            let threshold = alarm_threshold(case_id, &bv, &bs, m, plan.false_alarm_rate)
+                .context("alarm threshold")?;
+            (0..STATES.len())
+                .map(|s| {
+                    let taken: &[usize] = if s == 0 { &base } else { &[] };
+                    let cur = distinct(&pool.states[s], taken, m, &mut rng);
+                    let (cv, cs) = split(&pool.states[s], &cur);
+                    let stat = change_statistic(&bv, &bs, &cv, &cs).context("statistic")?;
+                    Ok(stat > threshold)
+                })
+                .collect()
+        })
+        .collect::<Result<_>>()?;
+    STATES
+        .iter()
+        .enumerate()
+        .map(|(s, state)| {
+            let hits = alarms.iter().filter(|a| a[s]).count();
+            Ok(DeployedRow {
+                state: state.id,
+                baseline_crossings: nb,
+                sliding: m,
+                alarms: Proportion::wilson(hits, alarms.len(), 0.95)?,
+            })
+        })
+        .collect()
+}
