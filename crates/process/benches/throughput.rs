@@ -287,10 +287,13 @@ fn live_real_rate(
         let w1 = r.t_exit_ns + after_ns;
         let front = driveby_wire::axle::Axle::Front.code();
         let rear = driveby_wire::axle::Axle::Rear.code();
+        // The processor closes a window once both axles and every streaming speed source
+        // (GNSS and wheel speed) cover it.
         let closed = [
             first_covering(&[front], w1),
             first_covering(&[rear], w1),
-            first_covering(&[10, 11], w1),
+            first_covering(&[10], w1),
+            first_covering(&[11], w1),
         ]
         .into_iter()
         .max()
