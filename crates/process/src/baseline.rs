@@ -16,7 +16,7 @@ use std::collections::{HashMap, VecDeque};
 use driveby_dsp::normalise::{speed_matched_baseline, speed_matched_change, speed_matched_null};
 use driveby_dsp::roc::threshold_at_far;
 use driveby_dsp::stats::summarize;
-use driveby_wire::config::BaselineConfig;
+use driveby_wire::config::{BaselineConfig, VehicleConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::damping::IndicatorKind;
@@ -53,6 +53,10 @@ pub struct ChangeStat {
 pub struct BaselineSnapshot {
     pub bridge_id: String,
     pub indicator: IndicatorKind,
+    /// The vehicle the excitation prediction used: another payload or truck shifts the
+    /// indicator, so its baseline does not carry over.
+    #[serde(default)]
+    pub vehicle: Option<VehicleConfig>,
     /// The baseline crossings (fewer than N while it is being built).
     pub values: Vec<f64>,
     pub speeds_mps: Vec<f64>,
@@ -78,6 +82,11 @@ pub enum RestoreError {
         found: &'static str,
         using: &'static str,
     },
+    #[error(
+        "baseline of {bridge}: made with another vehicle (trailer.toml [vehicle] changed: axles \
+         or loads), so its indicator values are not comparable"
+    )]
+    OtherVehicle { bridge: String },
     #[error("baseline of {bridge}: {what} has {found} values, {expected} expected")]
     Inconsistent {
         bridge: String,
@@ -101,15 +110,22 @@ struct BridgeBaseline {
 pub struct Baselines {
     cfg: BaselineConfig,
     indicator: IndicatorKind,
+    vehicle: Option<VehicleConfig>,
     bridges: HashMap<String, BridgeBaseline>,
 }
 
 impl Baselines {
-    /// Empty baselines of `indicator`.
-    pub fn new(cfg: BaselineConfig, indicator: IndicatorKind) -> Self {
+    /// Empty baselines of `indicator`, predicted (for the excitation-normalised indicator)
+    /// with `vehicle`.
+    pub fn new(
+        cfg: BaselineConfig,
+        indicator: IndicatorKind,
+        vehicle: Option<VehicleConfig>,
+    ) -> Self {
         Self {
             cfg,
             indicator,
+            vehicle,
             bridges: HashMap::new(),
         }
     }
@@ -122,6 +138,11 @@ impl Baselines {
                 bridge: s.bridge_id.clone(),
                 found: s.indicator.name(),
                 using: self.indicator.name(),
+            });
+        }
+        if self.indicator == IndicatorKind::ExcitationNorm && s.vehicle != self.vehicle {
+            return Err(RestoreError::OtherVehicle {
+                bridge: s.bridge_id.clone(),
             });
         }
         for (what, found, expected) in [
@@ -163,6 +184,7 @@ impl Baselines {
         self.bridges.get(bridge_id).map(|b| BaselineSnapshot {
             bridge_id: bridge_id.to_owned(),
             indicator: self.indicator,
+            vehicle: self.vehicle.clone(),
             values: b.values.clone(),
             speeds_mps: b.speeds.clone(),
             recent: b.recent.iter().map(|r| r.0).collect(),

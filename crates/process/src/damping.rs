@@ -22,6 +22,10 @@ pub const ASSUMED_DAMPING: f64 = 0.02;
 /// Fewest samples of the rear sensor on the deck that make a spectrum worth reading.
 const MIN_DECK_SAMPLES: usize = 64;
 
+/// Slower than this on average, a crossing is not predicted (the prediction's length grows as
+/// 1 / speed, and a truck creeping over a deck is not a drive-by measurement).
+const MIN_SPEED_MPS: f64 = 1.0;
+
 /// Which quantity a damping indicator is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -77,11 +81,25 @@ pub fn excitation_norm(
     engine: &mut PsdEngine,
 ) -> Result<DampingIndicator> {
     let AlignedDifference { diff, t0_ns, fs_hz } = aligned;
+    if !(speed_mps.is_finite() && speed_mps >= MIN_SPEED_MPS) {
+        return Err(ProcessError::Window(format!(
+            "mean speed {speed_mps} m/s is below {MIN_SPEED_MPS} m/s, too slow to predict"
+        )));
+    }
+    // The window must hold the rear sensor's whole time on the deck: a clipped window would
+    // read the peak over less than the prediction covers and bias the ratio.
+    let end_ns = t0_ns + (diff.len() as f64 * 1e9 / fs_hz) as u64;
+    let (enter, exit) = rear_on_deck_ns;
+    let slack_ns = (1e9 / fs_hz) as u64;
+    if enter + slack_ns < t0_ns || exit > end_ns + slack_ns {
+        return Err(ProcessError::Window(format!(
+            "the aligned difference ({t0_ns}..{end_ns} ns) does not cover the rear sensor's time \
+             on the deck ({enter}..{exit} ns); is analysis.margin_before_s or margin_after_s \
+             too small?"
+        )));
+    }
     let index = |t_ns: u64| (t_ns.saturating_sub(t0_ns) as f64 * 1e-9 * fs_hz).round() as usize;
-    let (first, last) = (
-        index(rear_on_deck_ns.0),
-        index(rear_on_deck_ns.1).min(diff.len()),
-    );
+    let (first, last) = (index(enter), index(exit).min(diff.len()));
     if last < first + MIN_DECK_SAMPLES {
         return Err(ProcessError::Window(format!(
             "the rear sensor's time on the deck holds {} aligned samples (fewer than {})",

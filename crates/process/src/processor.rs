@@ -71,7 +71,7 @@ impl Processor {
             speed: SpeedTrack::new(keep_s),
             gnss_speed: SpeedTrack::new(keep_s),
             truths: Vec::new(),
-            baselines: Baselines::new(config.baseline, indicator),
+            baselines: Baselines::new(config.baseline, indicator, trailer.vehicle.clone()),
             pending: Vec::new(),
             detected: Vec::new(),
             outputs: Vec::new(),

@@ -186,15 +186,24 @@ fn restored_baseline_judges_the_next_crossing_like_the_running_one() {
     let last = reports(&mut restored, &trailer, &runs[5..]);
     assert_eq!(last[0].change, all[5].change);
     assert!(all[5].change.is_some());
-    // A baseline of the other indicator is refused, by name.
-    let mut other = snapshot;
+    // A baseline of the other indicator, or made with another vehicle, is refused, by name.
+    let mut other = snapshot.clone();
     other.indicator = IndicatorKind::PaperPeak;
-    let refused = restored.restore_baselines(&[other]);
-    assert_eq!(refused.len(), 1);
+    let mut heavier = snapshot;
+    if let Some(v) = heavier.vehicle.as_mut() {
+        v.axle_loads_kn[1] += 20.0;
+    }
+    let refused = restored.restore_baselines(&[other, heavier]);
+    assert_eq!(refused.len(), 2);
     assert!(
         refused[0].to_string().contains("paper_peak"),
         "{}",
         refused[0]
+    );
+    assert!(
+        refused[1].to_string().contains("another vehicle"),
+        "{}",
+        refused[1]
     );
 }
 
@@ -213,10 +222,42 @@ fn without_the_vehicle_the_paper_peak_is_the_indicator() {
     let b = Baselines::new(
         ProcessConfig::default().baseline,
         IndicatorKind::ExcitationNorm,
+        TrailerConfig::default().vehicle,
     );
     assert_eq!(
         b.usable(&r[0]),
         None,
         "another indicator never enters a baseline"
     );
+}
+
+#[test]
+fn a_window_that_clips_the_rear_axles_deck_passage_gets_no_indicator() {
+    // Without a margin before the front axle's entry the aligned difference starts after the
+    // rear axle has entered (the alignment needs the lag and the interpolator's taps).
+    let trailer = TrailerConfig::default();
+    let mut cfg = ProcessConfig::default();
+    cfg.analysis.margin_before_s = 0.0;
+    let mut p = Processor::new(&[demo_bridge()], &trailer, &cfg);
+    let bridge = demo_bridge();
+    let run = Run::default();
+    for m in streams(&simulate(&run), &run, &bridge, &trailer, T0_NS) {
+        feed_message(m.topic().name, &m.json(), &mut p);
+    }
+    p.finish();
+    let r = p
+        .take_outputs()
+        .into_iter()
+        .find_map(|o| match o {
+            Output::Report(r) => Some(r),
+            _ => None,
+        })
+        .expect("a report");
+    assert!(
+        r.complete && r.peak_psd.is_some(),
+        "the paper's indicators stay"
+    );
+    assert_eq!(r.damping, None);
+    let error = r.error.unwrap_or_default();
+    assert!(error.contains("does not cover"), "{error}");
 }

@@ -65,6 +65,13 @@ pub fn run_case(
             base_pool.len()
         );
     }
+    if let Some((s, p)) = pool.states.iter().enumerate().find(|(_, p)| p.len() < m) {
+        anyhow::bail!(
+            "{case_id}: state {} has {} crossings, fewer than the sliding set of {m}",
+            STATES[s].id,
+            p.len()
+        );
+    }
     // Per trial: alarm (true/false) for each state's sliding set against one baseline.
     let alarms: Vec<Vec<bool>> = (0..plan.trials)
         .into_par_iter()
