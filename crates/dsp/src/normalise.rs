@@ -10,6 +10,9 @@
 //! - [`speed_matched_change`]: the same against the baseline read off at each current crossing's
 //!   speed without assuming a shape, and [`speed_matched_null`], its distribution under "no
 //!   change" from splits of the baseline itself (the per-bridge alarm threshold).
+//! - [`speed_weighted_change`]: the speed-matched residuals averaged with weights that trust
+//!   each current crossing as much as the baseline's own scatter at that speed allows (near a
+//!   cancellation speed the indicator scatters several times more than elsewhere).
 
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +35,30 @@ pub fn spacing_gain(freq_hz: f64, spacing_m: f64, speed_mps: f64) -> Result<f64>
     }
     let s = (std::f64::consts::PI * freq_hz * spacing_m / speed_mps).sin();
     Ok(4.0 * s * s)
+}
+
+/// A non-empty, finite set of values with one speed each; `what` names both in errors.
+fn check_pairs(what: [&'static str; 2], values: &[f64], speeds_mps: &[f64]) -> Result<()> {
+    if values.is_empty() {
+        return Err(DspError::Empty { what: what[0] });
+    }
+    if speeds_mps.len() != values.len() {
+        return Err(DspError::LengthMismatch {
+            what: what[1],
+            expected: values.len(),
+            found: speeds_mps.len(),
+        });
+    }
+    check_finite(what[0], values)?;
+    check_finite(what[1], speeds_mps)
+}
+
+fn check_current(current_values: &[f64], current_speeds_mps: &[f64]) -> Result<()> {
+    check_pairs(
+        ["current_values", "current_speeds_mps"],
+        current_values,
+        current_speeds_mps,
+    )
 }
 
 /// Least-squares line `y = intercept + slope * x`.
@@ -126,20 +153,7 @@ pub fn speed_compensated_change(
     current_speeds_mps: &[f64],
     min_for_slope: usize,
 ) -> Result<SpeedCompensated> {
-    if current_values.is_empty() {
-        return Err(DspError::Empty {
-            what: "current_values",
-        });
-    }
-    if current_speeds_mps.len() != current_values.len() {
-        return Err(DspError::LengthMismatch {
-            what: "current_speeds_mps",
-            expected: current_values.len(),
-            found: current_speeds_mps.len(),
-        });
-    }
-    check_finite("current_values", current_values)?;
-    check_finite("current_speeds_mps", current_speeds_mps)?;
+    check_current(current_values, current_speeds_mps)?;
     let mut line = fit_line(baseline_speeds_mps, baseline_values)?;
     if baseline_values.len() < min_for_slope.max(2) {
         let mean = baseline_values.iter().sum::<f64>() / baseline_values.len() as f64;
@@ -189,20 +203,11 @@ pub fn speed_matched_baseline(
     baseline_values: &[f64],
     baseline_speeds_mps: &[f64],
 ) -> Result<impl Fn(f64) -> f64> {
-    if baseline_values.is_empty() {
-        return Err(DspError::Empty {
-            what: "baseline_values",
-        });
-    }
-    if baseline_speeds_mps.len() != baseline_values.len() {
-        return Err(DspError::LengthMismatch {
-            what: "baseline_speeds_mps",
-            expected: baseline_values.len(),
-            found: baseline_speeds_mps.len(),
-        });
-    }
-    check_finite("baseline_values", baseline_values)?;
-    check_finite("baseline_speeds_mps", baseline_speeds_mps)?;
+    check_pairs(
+        ["baseline_values", "baseline_speeds_mps"],
+        baseline_values,
+        baseline_speeds_mps,
+    )?;
     let mut pts: Vec<(f64, f64)> = baseline_speeds_mps
         .iter()
         .copied()
@@ -244,20 +249,7 @@ pub fn speed_matched_change(
     current_values: &[f64],
     current_speeds_mps: &[f64],
 ) -> Result<f64> {
-    if current_values.is_empty() {
-        return Err(DspError::Empty {
-            what: "current_values",
-        });
-    }
-    if current_speeds_mps.len() != current_values.len() {
-        return Err(DspError::LengthMismatch {
-            what: "current_speeds_mps",
-            expected: current_values.len(),
-            found: current_speeds_mps.len(),
-        });
-    }
-    check_finite("current_values", current_values)?;
-    check_finite("current_speeds_mps", current_speeds_mps)?;
+    check_current(current_values, current_speeds_mps)?;
     let expected = speed_matched_baseline(baseline_values, baseline_speeds_mps)?;
     let sum: f64 = current_values
         .iter()
@@ -282,6 +274,26 @@ pub fn speed_matched_null(
     current_n: usize,
     draws: usize,
     seed: u64,
+) -> Result<Vec<f64>> {
+    split_null(
+        baseline_values,
+        baseline_speeds_mps,
+        current_n,
+        draws,
+        seed,
+        speed_matched_change,
+    )
+}
+
+/// What `change(pseudo-baseline values, speeds, pseudo-current values, speeds)` gives over
+/// splits of the baseline, as in [`speed_matched_null`], for any change statistic of that form.
+pub fn split_null(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_n: usize,
+    draws: usize,
+    seed: u64,
+    change: impl Fn(&[f64], &[f64], &[f64], &[f64]) -> Result<f64>,
 ) -> Result<Vec<f64>> {
     let n = baseline_values.len();
     if baseline_speeds_mps.len() != n {
@@ -317,7 +329,7 @@ pub fn speed_matched_null(
                 .map(|i| x[i])
                 .collect()
         };
-        speed_matched_change(
+        change(
             &pick(baseline_values, false),
             &pick(baseline_speeds_mps, false),
             &pick(baseline_values, true),
@@ -367,4 +379,95 @@ fn splitmix64(state: &mut u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
+}
+
+/// Each baseline crossing's residual from the speed-matched baseline of the others (crossings
+/// at the same speed left out together), in the input order.
+pub fn leave_one_out_residuals(values: &[f64], speeds_mps: &[f64]) -> Result<Vec<f64>> {
+    if values.len() < 2 {
+        return Err(DspError::TooShort {
+            what: "baseline crossings",
+            needed: 2,
+            found: values.len(),
+        });
+    }
+    check_pairs(["values", "speeds_mps"], values, speeds_mps)?;
+    // Knots: distinct speeds with their mean value, sorted.
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| speeds_mps[a].total_cmp(&speeds_mps[b]));
+    let mut knots: Vec<(f64, f64, usize)> = Vec::new();
+    let mut knot_of = vec![0; values.len()];
+    for &i in &order {
+        match knots.last_mut() {
+            Some(k) if (speeds_mps[i] - k.0).abs() < 1e-9 => {
+                k.1 += values[i];
+                k.2 += 1;
+            }
+            _ => knots.push((speeds_mps[i], values[i], 1)),
+        }
+        knot_of[i] = knots.len() - 1;
+    }
+    let knots: Vec<(f64, f64)> = knots.iter().map(|k| (k.0, k.1 / k.2 as f64)).collect();
+    if knots.len() < 2 {
+        // One speed: each crossing against the mean of the others.
+        let n = values.len() as f64;
+        let sum: f64 = values.iter().sum();
+        return Ok(values.iter().map(|y| y - (sum - y) / (n - 1.0)).collect());
+    }
+    Ok((0..values.len())
+        .map(|i| {
+            let k = knot_of[i];
+            let v = speeds_mps[i];
+            let expected = match (k.checked_sub(1).map(|j| knots[j]), knots.get(k + 1)) {
+                (Some(a), Some(b)) => a.1 + (b.1 - a.1) * (v - a.0) / (b.0 - a.0),
+                (Some(a), None) => a.1,
+                (None, Some(b)) => b.1,
+                (None, None) => knots[k].1,
+            };
+            values[i] - expected
+        })
+        .collect())
+}
+
+/// Mean of the current crossings' speed-matched residuals (as [`speed_matched_change`]), each
+/// weighted by the inverse of the baseline's residual variance near its speed: the mean square
+/// of the leave-one-out residuals of the `max(5, n / 5)` baseline crossings nearest in speed,
+/// floored at a tenth of their overall mean square (so a lucky quiet stretch cannot take all
+/// the weight).
+pub fn speed_weighted_change(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_values: &[f64],
+    current_speeds_mps: &[f64],
+) -> Result<f64> {
+    check_current(current_values, current_speeds_mps)?;
+    let loo = leave_one_out_residuals(baseline_values, baseline_speeds_mps)?;
+    let expected = speed_matched_baseline(baseline_values, baseline_speeds_mps)?;
+    let n = loo.len();
+    let k = (n / 5).max(5).min(n);
+    let overall = loo.iter().map(|r| r * r).sum::<f64>() / n as f64;
+    let floor = 0.1 * overall;
+    let mut by_distance: Vec<(f64, f64)> = Vec::with_capacity(n);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (&y, &v) in current_values.iter().zip(current_speeds_mps) {
+        by_distance.clear();
+        by_distance.extend(
+            baseline_speeds_mps
+                .iter()
+                .zip(&loo)
+                .map(|(s, r)| ((s - v).abs(), r * r)),
+        );
+        by_distance.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+        let local = by_distance[..k].iter().map(|p| p.1).sum::<f64>() / k as f64;
+        let var = local.max(floor);
+        if !var.is_finite() || var <= 0.0 {
+            // A baseline without scatter: every crossing counts the same.
+            num += y - expected(v);
+            den += 1.0;
+            continue;
+        }
+        num += (y - expected(v)) / var;
+        den += 1.0 / var;
+    }
+    Ok(num / den)
 }

@@ -1,9 +1,15 @@
 //! The per-bridge alarm threshold: `normalise::speed_matched_null` against a hand-computed
 //! enumeration, and the false-alarm rate it gives checked by brute force, with fresh independent
 //! baseline and current sets drawn from a known model in every trial (the truth the threshold
-//! only estimates from one baseline).
+//! only estimates from one baseline). The scatter-weighted statistic
+//! (`normalise::speed_weighted_change`): its leave-one-out residuals by hand, and on a model
+//! whose scatter changes with speed, a smaller spread than the unweighted one with the split
+//! threshold still holding its false-alarm rate.
 
-use driveby_dsp::normalise::{speed_matched_change, speed_matched_null};
+use driveby_dsp::normalise::{
+    leave_one_out_residuals, speed_matched_change, speed_matched_null, speed_weighted_change,
+    split_null,
+};
 use driveby_dsp::roc::{count_above, threshold_at_far};
 
 /// A small generator for the test's own draws (xorshift64*), and normals by Box-Muller.
@@ -99,5 +105,81 @@ fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
         "false-alarm rate {far_seen}"
     );
     // A drop of 0.35 (about 1.2 scatter std) in 10 crossings is found most of the time.
+    assert!(pd_seen > 0.6, "detection {pd_seen}");
+}
+
+#[test]
+fn leave_one_out_residuals_match_a_hand_computation() {
+    // Neighbours joined by a line; at the ends the nearest other speed.
+    let r = leave_one_out_residuals(&[1.0, 2.0, 4.0, 3.0], &[18.0, 19.0, 20.0, 21.0]).expect("r");
+    for (a, b) in r.iter().zip([1.0 - 2.0, 2.0 - 2.5, 4.0 - 2.5, 3.0 - 4.0]) {
+        assert!((a - b).abs() < 1e-12, "{r:?}");
+    }
+    // Crossings at one speed are left out together.
+    let r = leave_one_out_residuals(&[1.0, 3.0, 5.0], &[18.0, 18.0, 20.0]).expect("r");
+    for (a, b) in r.iter().zip([-4.0, -2.0, 3.0]) {
+        assert!((a - b).abs() < 1e-12, "{r:?}");
+    }
+    assert!(leave_one_out_residuals(&[1.0], &[18.0]).is_err());
+    // With every crossing at one speed the weights are equal: plain speed matching.
+    let (bv, cv) = ([0.1, -0.2, 0.3, 0.0, 0.05, -0.1], [0.4, -0.3]);
+    let w = speed_weighted_change(&bv, &[20.0; 6], &cv, &[20.0; 2]).expect("w");
+    let m = speed_matched_change(&bv, &[20.0; 6], &cv, &[20.0; 2]).expect("m");
+    assert!((w - m).abs() < 1e-12, "{w} vs {m}");
+}
+
+#[test]
+fn scatter_weights_narrow_the_statistic_where_scatter_depends_on_speed() {
+    const TRIALS: usize = 300;
+    let (n_base, n_cur, far) = (50, 10, 0.05);
+    let mut r = Draws(0x7e57_0000_5ca7_7e12);
+    // Scatter 0.4 below 19.5 m/s (a cancellation speed), 0.1 above.
+    let draw_set = |n: usize, shift: f64, r: &mut Draws| -> (Vec<f64>, Vec<f64>) {
+        let speeds: Vec<f64> = (0..n).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+        let values = speeds
+            .iter()
+            .map(|&v| {
+                let sd = if v < 19.5 { 0.4 } else { 0.1 };
+                (1.3 * v).sin() + sd * r.normal() + shift
+            })
+            .collect();
+        (values, speeds)
+    };
+    let (mut plain, mut weighted) = (Vec::new(), Vec::new());
+    let (mut false_alarms, mut detections) = (0, 0);
+    for trial in 0..TRIALS {
+        let (bv, bs) = draw_set(n_base, 0.0, &mut r);
+        let (cv, cs) = draw_set(n_cur, 0.0, &mut r);
+        plain.push(speed_matched_change(&bv, &bs, &cv, &cs).expect("plain"));
+        let w = speed_weighted_change(&bv, &bs, &cv, &cs).expect("weighted");
+        weighted.push(w);
+        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 300, trial as u64, speed_weighted_change)
+            .expect("null")
+            .iter()
+            .map(|c| -c)
+            .collect();
+        let threshold = threshold_at_far(&null, far).expect("threshold");
+        false_alarms += count_above(&[-w], threshold);
+        let (dv, ds) = draw_set(n_cur, -0.15, &mut r);
+        let d = speed_weighted_change(&bv, &bs, &dv, &ds).expect("weighted");
+        detections += count_above(&[-d], threshold);
+    }
+    let sd = |x: &[f64]| {
+        let m = x.iter().sum::<f64>() / x.len() as f64;
+        (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
+    };
+    let (sp, sw) = (sd(&plain), sd(&weighted));
+    let far_seen = false_alarms as f64 / TRIALS as f64;
+    let pd_seen = detections as f64 / TRIALS as f64;
+    eprintln!(
+        "no-change spread over {TRIALS} trials: plain {sp:.3}, weighted {sw:.3}; weighted with \
+         the split threshold: false alarms {far_seen:.3}, detection of a 0.15 drop {pd_seen:.3}"
+    );
+    // Inverse-variance weights over a 16-fold variance contrast: well under the plain spread.
+    assert!(sw < 0.75 * sp, "weighted {sw} against plain {sp}");
+    assert!(
+        (0.01..=0.09).contains(&far_seen),
+        "false-alarm rate {far_seen}"
+    );
     assert!(pd_seen > 0.6, "detection {pd_seen}");
 }
