@@ -2,18 +2,20 @@
 //! crossings form a baseline of the damping indicator (crate::damping) together with their
 //! speeds. Every later good crossing joins a sliding set of the last M, and the set is compared
 //! with the baseline at matched speed: each current crossing against the baseline read off at
-//! its own speed (driveby_dsp::normalise::speed_matched_change), averaged over the set.
+//! its own speed, averaged over the set with weights that trust a crossing as much as the
+//! baseline's own scatter near its speed allows (driveby_dsp::normalise::speed_weighted_change;
+//! near a cancellation speed the indicator scatters several times more than elsewhere).
 //!
 //! The statistic is "baseline minus current", so it is positive when the indicator fell (the
 //! bridge returned less energy near f1 than at the same speed before: damping rose). The alarm
 //! threshold is calibrated on the bridge itself: the upper `false_alarm_rate` quantile of the
 //! same statistic over splits of the baseline into a pseudo-baseline and a pseudo-current set
-//! of the same size (driveby_dsp::normalise::speed_matched_null). No distribution is assumed;
+//! of the same size (driveby_dsp::normalise::split_null). No distribution is assumed;
 //! the splits are fixed by the bridge id, so live and offline runs raise the same alarms.
 
 use std::collections::{HashMap, VecDeque};
 
-use driveby_dsp::normalise::{speed_matched_baseline, speed_matched_change, speed_matched_null};
+use driveby_dsp::normalise::{speed_matched_baseline, speed_weighted_change, split_null};
 use driveby_dsp::roc::threshold_at_far;
 use driveby_dsp::stats::summarize;
 use driveby_wire::config::{BaselineConfig, VehicleConfig};
@@ -250,14 +252,15 @@ impl Baselines {
 }
 
 /// The change statistic of a current set against a baseline (indicator values and speeds):
-/// baseline minus current at matched speed, mean over the current set.
+/// baseline minus current at matched speed, averaged over the current set with weights that
+/// follow the baseline's own scatter at each crossing's speed (speed_weighted_change).
 pub fn change_statistic(
     base_values: &[f64],
     base_speeds: &[f64],
     current_values: &[f64],
     current_speeds: &[f64],
 ) -> Option<f64> {
-    speed_matched_change(base_values, base_speeds, current_values, current_speeds)
+    speed_weighted_change(base_values, base_speeds, current_values, current_speeds)
         .ok()
         .map(|c| -c)
 }
@@ -273,11 +276,18 @@ pub fn alarm_threshold(
     false_alarm_rate: f64,
 ) -> Option<f64> {
     let seed = fnv1a(bridge_id.as_bytes()) ^ m as u64;
-    let null: Vec<f64> = speed_matched_null(base_values, base_speeds, m, NULL_DRAWS, seed)
-        .ok()?
-        .into_iter()
-        .map(|c| -c)
-        .collect();
+    let null: Vec<f64> = split_null(
+        base_values,
+        base_speeds,
+        m,
+        NULL_DRAWS,
+        seed,
+        speed_weighted_change,
+    )
+    .ok()?
+    .into_iter()
+    .map(|c| -c)
+    .collect();
     threshold_at_far(&null, false_alarm_rate).ok()
 }
 

@@ -121,10 +121,9 @@ pub struct Plan {
     /// Size of the long-established baseline of the second design (baseline of this many
     /// crossings against N current ones).
     pub reference_baseline: usize,
-    /// The processor's shipped design, checked with its own alarm (detection::deployed): a
-    /// baseline of this many distinct crossings and a sliding set of `deployed_sliding`.
-    pub deployed_baseline: usize,
-    pub deployed_sliding: usize,
+    /// Designs `[baseline crossings, sliding set]` checked with the processor's own alarm
+    /// (detection::deployed); the first is the one the processor ships.
+    pub deployed: Vec<[usize; 2]>,
 }
 
 fn case(span_m: f64, road: RoadClass, mismatch: f64, pool: usize) -> Case {
@@ -156,8 +155,7 @@ impl Plan {
             false_alarm_rate: 0.05,
             required_detection: 0.95,
             reference_baseline: 50,
-            deployed_baseline: 50,
-            deployed_sliding: 20,
+            deployed: vec![[50, 20], [50, 10], [100, 10], [200, 10]],
         }
     }
 
@@ -172,8 +170,7 @@ impl Plan {
             false_alarm_rate: 0.05,
             required_detection: 0.95,
             reference_baseline: 10,
-            deployed_baseline: 5,
-            deployed_sliding: 2,
+            deployed: vec![[5, 2], [6, 1]],
         }
     }
 }

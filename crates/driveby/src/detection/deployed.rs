@@ -47,7 +47,7 @@ fn split(pool: &[Features], idx: &[usize]) -> (Vec<f64>, Vec<f64>) {
     idx.iter().map(|&i| point(&pool[i])).unzip()
 }
 
-/// Runs the processor's alarm `plan.trials` times on one case's pools.
+/// Runs the processor's alarm `plan.trials` times on one case's pools, for every design.
 pub fn run_case(
     pool: &Pool,
     plan: &Plan,
@@ -55,7 +55,22 @@ pub fn run_case(
     case_id: &str,
     seed: u64,
 ) -> Result<Vec<DeployedRow>> {
-    let (nb, m) = (plan.deployed_baseline, plan.deployed_sliding);
+    let mut rows = Vec::new();
+    for &[nb, m] in &plan.deployed {
+        rows.extend(run_design(pool, plan, case_index, case_id, seed, nb, m)?);
+    }
+    Ok(rows)
+}
+
+fn run_design(
+    pool: &Pool,
+    plan: &Plan,
+    case_index: usize,
+    case_id: &str,
+    seed: u64,
+    nb: usize,
+    m: usize,
+) -> Result<Vec<DeployedRow>> {
     let base_pool = &pool.states[0];
     if nb + m > base_pool.len() {
         anyhow::bail!(
@@ -73,10 +88,12 @@ pub fn run_case(
         );
     }
     // Per trial: alarm (true/false) for each state's sliding set against one baseline.
+    let design = ((nb as u64) << 32) | m as u64;
     let alarms: Vec<Vec<bool>> = (0..plan.trials)
         .into_par_iter()
         .map(|t| -> Result<Vec<bool>> {
-            let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &[case_index as u64, t as u64]);
+            let key = [case_index as u64, design, t as u64];
+            let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &key);
             let base = distinct(base_pool, &[], nb, &mut rng);
             let (bv, bs) = split(base_pool, &base);
             let threshold = alarm_threshold(case_id, &bv, &bs, m, plan.false_alarm_rate)

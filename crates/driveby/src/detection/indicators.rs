@@ -10,7 +10,9 @@ use driveby_dsp::ensemble::{fine_peak, mean_density};
 use driveby_dsp::indicators::find_peak;
 use driveby_dsp::indicators::half_power_damping;
 use driveby_dsp::modal_fit::{FitOptions, fit_mode};
-use driveby_dsp::normalise::{spacing_gain, speed_compensated_change, speed_matched_change};
+use driveby_dsp::normalise::{
+    spacing_gain, speed_compensated_change, speed_matched_change, speed_weighted_change,
+};
 use driveby_dsp::psd::Spectrum;
 use serde::Serialize;
 
@@ -29,6 +31,7 @@ pub enum Indicator {
     SpeedMatchedPeakPsd,
     ExcitationNormPeakPsd,
     ExcitationNormSpeedMatched,
+    ExcitationNormSpeedWeighted,
     ExcitationNormBandPower,
     ExcitationNormBandPowerMedian,
     ExcitationNormKnownLoad,
@@ -60,7 +63,7 @@ pub enum Target {
 }
 
 impl Indicator {
-    pub const ALL: [Self; 27] = [
+    pub const ALL: [Self; 28] = [
         Self::PaperPeakPsd,
         Self::LogPeakPsd,
         Self::SpeedCompPeakPsd,
@@ -68,6 +71,7 @@ impl Indicator {
         Self::SpeedMatchedPeakPsd,
         Self::ExcitationNormPeakPsd,
         Self::ExcitationNormSpeedMatched,
+        Self::ExcitationNormSpeedWeighted,
         Self::ExcitationNormBandPower,
         Self::ExcitationNormBandPowerMedian,
         Self::ExcitationNormKnownLoad,
@@ -99,6 +103,7 @@ impl Indicator {
             Self::SpeedMatchedPeakPsd => "speed_matched_peak_psd",
             Self::ExcitationNormPeakPsd => "excitation_norm_peak_psd",
             Self::ExcitationNormSpeedMatched => "excitation_norm_speed_matched",
+            Self::ExcitationNormSpeedWeighted => "excitation_norm_speed_weighted",
             Self::ExcitationNormBandPower => "excitation_norm_band_power",
             Self::ExcitationNormBandPowerMedian => "excitation_norm_band_power_median",
             Self::ExcitationNormKnownLoad => "oracle_known_load_band_power",
@@ -161,6 +166,9 @@ impl Indicator {
             }
             Self::ExcitationNormSpeedMatched => {
                 "excitation-normalised peak, then speed-matched against the baseline"
+            }
+            Self::ExcitationNormSpeedWeighted => {
+                "as excitation_norm_speed_matched, the residuals weighted by the inverse of the baseline's own scatter near each crossing's speed (normalise::speed_weighted_change); statistic -weighted mean residual"
             }
             Self::ExcitationNormBandPower => {
                 "ln(band power near f1 / predicted band power); mean difference"
@@ -339,6 +347,14 @@ pub fn statistics(base: &[&Features], cur: &[&Features], setup: &Setup) -> Vec<f
             }
             Indicator::ExcitationNormSpeedMatched => {
                 speed_matched(base, cur, |x| (x.peak_psd / x.predicted_peak_psd).ln())
+            }
+            Indicator::ExcitationNormSpeedWeighted => {
+                let f = |x: &Features| (x.peak_psd / x.predicted_peak_psd).ln();
+                let (bv, bs): (Vec<f64>, Vec<f64>) =
+                    base.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                let (cv, cs): (Vec<f64>, Vec<f64>) =
+                    cur.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                speed_weighted_change(&bv, &bs, &cv, &cs).map_or(f64::NAN, |c| -c)
             }
             Indicator::ExcitationNormBandPower => mean_diff(base, cur, |x| {
                 (x.diff_band_power / x.predicted_band_power).ln()

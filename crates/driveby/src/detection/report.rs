@@ -276,6 +276,8 @@ pub struct Headline {
     pub recommended_mean_detection: f64,
     /// The processor's shipped alarm on the headline case: false alarms and detection.
     pub processor_alarm: ProcessorAlarm,
+    /// The same alarm with every design of `plan.deployed` (the shipped one first).
+    pub processor_alarm_designs: Vec<ProcessorAlarm>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -328,6 +330,25 @@ impl Study {
         let state = STATES[HEADLINE_STATE].id;
         let (best, needed) = best_for(head, state, None);
         let (rec, rec_rate) = recommended(head, state);
+        let designs: Vec<ProcessorAlarm> = plan
+            .deployed
+            .iter()
+            .map(|&[nb, m]| {
+                let rate = |st: &str| {
+                    head.deployed
+                        .iter()
+                        .find(|r| r.state == st && r.baseline_crossings == nb && r.sliding == m)
+                        .map(|r| sig4(r.alarms.rate))
+                };
+                ProcessorAlarm {
+                    indicator: Indicator::ExcitationNormSpeedWeighted.name(),
+                    baseline_crossings: nb,
+                    sliding: m,
+                    false_alarm_rate: rate(STATES[0].id),
+                    detection_rate: rate(state),
+                }
+            })
+            .collect();
         let headline = Headline {
             case: head.case.id.clone(),
             comparison: format!(
@@ -342,21 +363,8 @@ impl Study {
             },
             recommended_indicator: rec.name(),
             recommended_mean_detection: sig4(rec_rate),
-            processor_alarm: {
-                let rate = |st: &str| {
-                    head.deployed
-                        .iter()
-                        .find(|r| r.state == st)
-                        .map(|r| sig4(r.alarms.rate))
-                };
-                ProcessorAlarm {
-                    indicator: Indicator::ExcitationNormSpeedMatched.name(),
-                    baseline_crossings: plan.deployed_baseline,
-                    sliding: plan.deployed_sliding,
-                    false_alarm_rate: rate(STATES[0].id),
-                    detection_rate: rate(state),
-                }
-            },
+            processor_alarm: designs.first().cloned().context("no processor design")?,
+            processor_alarm_designs: designs,
             with_reference_baseline: {
                 let (rb, rn) = best_in(head, state, None, true);
                 ReferenceHeadline {

@@ -13,8 +13,8 @@ pub fn advice(study: &Study, plan: &Plan) -> String {
     let _ = writeln!(
         s,
         "An alarm says: the current crossings' response near the bridge's first frequency, \
-         divided by what their speeds alone would produce, is lower than the baseline's by more \
-         than baseline-against-baseline resampling gives in 95 % of draws. A user **can** \
+         divided by what their speeds alone would produce, is lower than the baseline's at the same \
+         speeds by more than splits of the baseline itself give in 95 % of cases. A user **can** \
          conclude that the bridge now returns less energy to the trailer near f1 at equal \
          excitation - consistent with higher damping - and that it deserves a closer look. A \
          user **cannot** conclude that the bridge is damaged or weaker: damping also changes \
@@ -22,9 +22,10 @@ pub fn advice(study: &Study, plan: &Plan) -> String {
          changes the road and invalidates the baseline; a different truck, payload layout or \
          tyre set changes the excitation; and 5 % of alarms on an unchanged bridge are false by \
          construction (more if the baseline was collected in another season or speed range). \
-         No alarm is not a clean bill of health either: 2 % -> 2.5 % damping and cracks that \
-         mainly lower the frequency go undetected with the crossing counts studied. An alarm is \
-         a prompt to inspect or instrument the bridge, not a diagnosis.\n"
+         No alarm is not a clean bill of health either: a 2 % -> 2.5 % damping change is caught \
+         only part of the time, and cracks that mainly lower the frequency mostly go undetected \
+         with the crossing counts studied. An alarm is a prompt to inspect or instrument the \
+         bridge, not a diagnosis.\n"
     );
     let best = study.headline.recommended_indicator;
     let _ = writeln!(s, "## Recommendation for the processor\n");
@@ -76,9 +77,10 @@ pub fn advice(study: &Study, plan: &Plan) -> String {
         "Change statistic over a baseline set B and a current set C: `median(B) - median(C)` \
          for a `*_median` winner, `mean(B) - mean(C)` otherwise (for `*_speed_matched`: \
          `-driveby_dsp::normalise::speed_matched_change(B_values, B_speeds, C_values, \
-         C_speeds)`). Alarm when it exceeds the upper 5 % of the same statistic over random \
-         splits of the bridge's own baseline into a pseudo-baseline and a pseudo-current set of \
-         C's size (`driveby_dsp::normalise::speed_matched_null`, then \
+         C_speeds)`; for `*_speed_weighted`: the same with `speed_weighted_change`). Alarm when \
+         it exceeds the upper 5 % of the same statistic over random splits of the bridge's own \
+         baseline into a pseudo-baseline and a pseudo-current set of C's size \
+         (`driveby_dsp::normalise::split_null` with the same change function, then \
          `driveby_dsp::roc::threshold_at_far`). Collect a baseline of {} crossings or more: it \
          lowers the current crossings needed (second column above).\n",
         plan.reference_baseline

@@ -117,6 +117,20 @@ pub fn notes(study: &Study, plan: &Plan) -> String {
     );
     let _ = writeln!(
         s,
+        "- **Weighting by the baseline's scatter at each speed** \
+         (`excitation_norm_speed_weighted`, `normalise::speed_weighted_change`) is the largest \
+         single gain after the excitation normalisation. The normalised indicator is \
+         heteroscedastic: near a cancellation speed (about 18 m/s on the 15 m span) its \
+         crossing-to-crossing scatter is several times that at 21-22 m/s, and there the peak \
+         carries little of the damping anyway. Each current crossing's residual is weighted by \
+         the inverse of the mean squared leave-one-out residual of the baseline crossings \
+         nearest in speed, and the threshold still comes from splits of the baseline. A \
+         local-linear kernel smooth of the baseline over speed (bandwidth by cross-validation) \
+         was also tried and gained nothing over plain speed matching: cross-validation picks the \
+         bandwidth noisily, and the scatter, not the interpolation, dominates."
+    );
+    let _ = writeln!(
+        s,
         "- **Contact-point conversion did not help.** The reconstruction itself is right (tests \
          `crates/driveby/tests/detection_contact.rs`, `crates/dsp/tests/contact_excitation.rs`), \
          but it is one linear filter applied to both axles: at each frequency it scales the \

@@ -69,12 +69,17 @@ pub fn markdown(study: &Study, plan: &Plan) -> String {
          designs): `{}` (mean detection {:.2}).\n",
         h.recommended_indicator, h.recommended_mean_detection
     );
-    let goal = h.best.crossings_needed.is_some_and(|n| n <= 10);
-    let _ = writeln!(
-        s,
-        "Goal (at most 10 crossings): **{}**.\n",
-        if goal { "met" } else { "not met" }
-    );
+    let met = |n: Option<usize>| n.is_some_and(|n| n <= 10);
+    let goal = match (met(h.best.crossings_needed), met(r.best.crossings_needed)) {
+        (true, _) => "met".to_string(),
+        (false, true) => format!(
+            "met against a long-established baseline of {} crossings; not met when the baseline \
+             is as short as the current set",
+            r.baseline_crossings
+        ),
+        (false, false) => "not met".to_string(),
+    };
+    let _ = writeln!(s, "Goal (at most 10 crossings): **{goal}**.\n");
     let _ = writeln!(
         s,
         "Runtime: {:.0} s wall clock on {} threads ({} crossings simulated: {:.0} s; trials {:.0} s; output {:.1} s).\n",
@@ -209,7 +214,8 @@ pub fn markdown(study: &Study, plan: &Plan) -> String {
     s
 }
 
-/// The processor's own alarm (detection::deployed) on every case: alarm rates per state.
+/// The processor's own alarm (detection::deployed): the shipped design on every case, then
+/// every design on the headline case.
 fn processor_alarm(out: &mut String, study: &Study, plan: &Plan) {
     let p = &study.headline.processor_alarm;
     let _ = writeln!(out, "## The processor's alarm, as shipped\n");
@@ -218,28 +224,49 @@ fn processor_alarm(out: &mut String, study: &Study, plan: &Plan) {
         "`driveby process` compares `{}` over the last {} crossings with a baseline of the first \
          {} and sets its threshold from splits of that baseline alone (no independent null \
          trials, which a bridge owner does not have). Run on this study's crossings, {} trials \
-         per case, each with a baseline of distinct crossings and a sliding set drawn from one \
-         state: the share of trials that alarm [95 % CI]. The first column is the false-alarm \
-         rate (target {:.0} %).\n",
+         per case and design, each with a baseline of distinct crossings and a sliding set drawn \
+         from one state: the share of trials that alarm [95 % CI]. The first column is the \
+         false-alarm rate (target {:.0} %).\n",
         p.indicator,
         p.sliding,
         p.baseline_crossings,
         plan.trials,
         100.0 * plan.false_alarm_rate
     );
-    let _ = write!(out, "| case |");
-    for st in STATES {
-        let _ = write!(out, " {} |", st.id);
-    }
-    let _ = writeln!(out);
-    let _ = writeln!(out, "|---|{}", "---|".repeat(STATES.len()));
-    for o in &study.cases {
-        let _ = write!(out, "| {} |", o.case.id);
-        for row in &o.deployed {
-            let a = row.alarms;
+    let header = |out: &mut String, first: &str| {
+        let _ = write!(out, "| {first} |");
+        for st in STATES {
+            let _ = write!(out, " {} |", st.id);
+        }
+        let _ = writeln!(out);
+        let _ = writeln!(out, "|---|{}", "---|".repeat(STATES.len()));
+    };
+    let row = |out: &mut String, o: &CaseOutcome, first: &str, nb: usize, m: usize| {
+        let _ = write!(out, "| {first} |");
+        for r in o
+            .deployed
+            .iter()
+            .filter(|r| r.baseline_crossings == nb && r.sliding == m)
+        {
+            let a = r.alarms;
             let _ = write!(out, " {:.2} [{:.2}-{:.2}] |", a.rate, a.lo, a.hi);
         }
         let _ = writeln!(out);
+    };
+    header(out, "case");
+    for o in &study.cases {
+        row(out, o, &o.case.id, p.baseline_crossings, p.sliding);
+    }
+    let head = &study.cases[plan.headline_case];
+    let _ = writeln!(
+        out,
+        "\nOther designs on the headline case ({}): a longer baseline makes the speed-matched \
+         comparison more exact, and a shorter sliding set answers sooner.\n",
+        head.case.id
+    );
+    header(out, "baseline / sliding");
+    for &[nb, m] in &plan.deployed {
+        row(out, head, &format!("{nb} / {m}"), nb, m);
     }
     let _ = writeln!(out);
 }
