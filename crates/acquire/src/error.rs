@@ -116,17 +116,8 @@ pub enum RecoverError {
     },
 }
 
-/// Why an iceoryx2 service could not be set up.
-#[derive(Debug, Error)]
-#[error("iceoryx2 {what} {name}: {reason}")]
-pub struct IpcError {
-    /// Node, service or port.
-    pub what: &'static str,
-    /// Its name.
-    pub name: String,
-    /// The iceoryx2 error.
-    pub reason: String,
-}
+/// Why an iceoryx2 node, service or port could not be set up (shared with every driveby port).
+pub use driveby_wire::ipc_services::IpcError;
 
 /// Any failure of a daemon run.
 #[derive(Debug, Error)]

@@ -22,47 +22,17 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::error::IpcError;
 
-fn ipc_err(what: &'static str, name: &str, e: impl Debug) -> IpcError {
-    IpcError {
-        what,
-        name: name.to_owned(),
-        reason: format!("{e:?}"),
-    }
-}
-
-/// Opens (or creates) the publish-subscribe service of `cfg` for payload `T`, with the settings
-/// every driveby port shares (driveby_wire::ipc_services).
-pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
-    cfg: &ServiceConfig,
-) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
-    driveby_wire::ipc_services::open_pubsub(node, cfg).map_err(from_open)
-}
-
-/// Opens (or creates) the event service paired with `cfg`.
-pub fn open_event(
-    node: &Node<ipc::Service>,
-    cfg: &ServiceConfig,
-) -> Result<event::PortFactory<ipc::Service>, IpcError> {
-    driveby_wire::ipc_services::open_event(node, cfg).map_err(from_open)
-}
-
-fn from_open(e: driveby_wire::ipc_services::ServiceOpenError) -> IpcError {
-    IpcError {
-        what: e.what,
-        name: e.name,
-        reason: e.reason,
-    }
-}
+/// The service openers every driveby port shares.
+pub use driveby_wire::ipc_services::{open_event, open_pubsub};
 
 /// Creates an iceoryx2 node that leaves signal handling to the daemon.
 pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
-    let node_name = NodeName::new(name).map_err(|e| ipc_err("node", name, e))?;
+    let node_name = NodeName::new(name).map_err(|e| IpcError::new("node", name, e))?;
     NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| ipc_err("node", name, e))
+        .map_err(|e| IpcError::new("node", name, e))
 }
 
 struct Stream<T: Debug + ZeroCopySend + 'static> {
@@ -89,12 +59,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
                 BackpressureAction::DiscardData
             })
             .create()
-            .map_err(|e| ipc_err("publisher", &cfg.service, e))?;
+            .map_err(|e| IpcError::new("publisher", &cfg.service, e))?;
         let event = open_event(node, cfg)?;
         let notifier = event
             .notifier_builder()
             .create()
-            .map_err(|e| ipc_err("notifier", &cfg.event, e))?;
+            .map_err(|e| IpcError::new("notifier", &cfg.event, e))?;
         Ok(Self {
             publisher,
             notifier,
@@ -107,10 +77,10 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
     fn send(&self, value: T) -> Result<(), IpcError> {
         self.publisher
             .send_copy(value)
-            .map_err(|e| ipc_err("publish on", &self.name, e))?;
+            .map_err(|e| IpcError::new("publish on", &self.name, e))?;
         self.notifier
             .notify()
-            .map_err(|e| ipc_err("notify on", &self.name, e))?;
+            .map_err(|e| IpcError::new("notify on", &self.name, e))?;
         Ok(())
     }
 }

@@ -14,23 +14,26 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::config::ServiceConfig;
 
-/// A service that could not be opened or created.
+/// An iceoryx2 node, service or port that could not be set up.
 #[derive(Debug, thiserror::Error)]
 #[error("iceoryx2 {what} `{name}`: {reason}")]
-pub struct ServiceOpenError {
-    /// "service" or "event service".
+pub struct IpcError {
+    /// "node", "service", "event service", "publisher" ...
     pub what: &'static str,
-    /// The service name.
+    /// Its name.
     pub name: String,
     /// iceoryx2's description.
     pub reason: String,
 }
 
-fn open_err(what: &'static str, name: &str, e: impl Debug) -> ServiceOpenError {
-    ServiceOpenError {
-        what,
-        name: name.to_owned(),
-        reason: format!("{e:?}"),
+impl IpcError {
+    /// The error `e` iceoryx2 gave setting up the `what` called `name`.
+    pub fn new(what: &'static str, name: &str, e: impl Debug) -> Self {
+        Self {
+            what,
+            name: name.to_owned(),
+            reason: format!("{e:?}"),
+        }
     }
 }
 
@@ -38,8 +41,9 @@ fn open_err(what: &'static str, name: &str, e: impl Debug) -> ServiceOpenError {
 pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     cfg: &ServiceConfig,
-) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceOpenError> {
-    let name = ServiceName::new(&cfg.service).map_err(|e| open_err("service", &cfg.service, e))?;
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
+    let name =
+        ServiceName::new(&cfg.service).map_err(|e| IpcError::new("service", &cfg.service, e))?;
     node.service_builder(&name)
         .publish_subscribe::<T>()
         .enable_safe_overflow(false)
@@ -48,20 +52,20 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
         .max_subscribers(cfg.max_subscribers)
         .max_publishers(cfg.max_publishers)
         .open_or_create()
-        .map_err(|e| open_err("service", &cfg.service, e))
+        .map_err(|e| IpcError::new("service", &cfg.service, e))
 }
 
 /// Opens (or creates) the event service paired with `cfg`.
 pub fn open_event(
     node: &Node<ipc::Service>,
     cfg: &ServiceConfig,
-) -> Result<event::PortFactory<ipc::Service>, ServiceOpenError> {
+) -> Result<event::PortFactory<ipc::Service>, IpcError> {
     let name =
-        ServiceName::new(&cfg.event).map_err(|e| open_err("event service", &cfg.event, e))?;
+        ServiceName::new(&cfg.event).map_err(|e| IpcError::new("event service", &cfg.event, e))?;
     node.service_builder(&name)
         .event()
         .max_listeners(cfg.max_subscribers)
         .max_notifiers(cfg.max_publishers)
         .open_or_create()
-        .map_err(|e| open_err("event service", &cfg.event, e))
+        .map_err(|e| IpcError::new("event service", &cfg.event, e))
 }
