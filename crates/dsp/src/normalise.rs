@@ -8,8 +8,8 @@
 //!   (typically its logarithm) against speed; a current crossing is judged by its residual from
 //!   that line, so a month of slower traffic does not look like a change of the bridge.
 //! - [`speed_matched_change`]: the same against the baseline read off at each current crossing's
-//!   speed without assuming a shape, and [`speed_matched_null`], its distribution under "no
-//!   change" from splits of the baseline itself (the per-bridge alarm threshold).
+//!   speed without assuming a shape, and [`split_null`], the distribution of such a change under
+//!   "no change" from splits of the baseline itself (the per-bridge alarm threshold).
 //! - [`speed_weighted_change`]: the speed-matched residuals averaged with weights that trust
 //!   each current crossing as much as the baseline's own scatter at that speed allows (near a
 //!   cancellation speed the indicator scatters several times more than elsewhere).
@@ -208,37 +208,42 @@ pub fn speed_matched_baseline(
         baseline_values,
         baseline_speeds_mps,
     )?;
-    let mut pts: Vec<(f64, f64)> = baseline_speeds_mps
-        .iter()
-        .copied()
-        .zip(baseline_values.iter().copied())
-        .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut merged: Vec<(f64, f64, usize)> = Vec::with_capacity(pts.len());
-    for (v, y) in pts {
-        match merged.last_mut() {
-            Some(last) if (v - last.0).abs() < 1e-9 => {
-                last.1 += y;
-                last.2 += 1;
+    let (knots, _) = speed_knots(baseline_values, baseline_speeds_mps);
+    Ok(move |v: f64| interpolate(&knots, v))
+}
+
+/// The distinct speeds, ascending, each with the mean value of its crossings, and the knot of
+/// each input crossing.
+fn speed_knots(values: &[f64], speeds_mps: &[f64]) -> (Vec<(f64, f64)>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| speeds_mps[a].total_cmp(&speeds_mps[b]));
+    let mut sums: Vec<(f64, f64, usize)> = Vec::new();
+    let mut knot_of = vec![0; values.len()];
+    for &i in &order {
+        match sums.last_mut() {
+            Some(k) if (speeds_mps[i] - k.0).abs() < 1e-9 => {
+                k.1 += values[i];
+                k.2 += 1;
             }
-            _ => merged.push((v, y, 1)),
+            _ => sums.push((speeds_mps[i], values[i], 1)),
+        }
+        knot_of[i] = sums.len() - 1;
+    }
+    let knots = sums.iter().map(|k| (k.0, k.1 / k.2 as f64)).collect();
+    (knots, knot_of)
+}
+
+/// The straight segments joining `knots` (ascending, non-empty) at `v`; constant beyond the ends.
+fn interpolate(knots: &[(f64, f64)], v: f64) -> f64 {
+    let k = knots.partition_point(|p| p.0 < v);
+    match k {
+        0 => knots[0].1,
+        k if k == knots.len() => knots[k - 1].1,
+        k => {
+            let (a, b) = (knots[k - 1], knots[k]);
+            a.1 + (b.1 - a.1) * (v - a.0) / (b.0 - a.0)
         }
     }
-    let knots: Vec<(f64, f64)> = merged
-        .into_iter()
-        .map(|(v, s, n)| (v, s / n as f64))
-        .collect();
-    Ok(move |v: f64| {
-        let k = knots.partition_point(|p| p.0 < v);
-        match k {
-            0 => knots[0].1,
-            k if k == knots.len() => knots[k - 1].1,
-            k => {
-                let (a, b) = (knots[k - 1], knots[k]);
-                a.1 + (b.1 - a.1) * (v - a.0) / (b.0 - a.0)
-            }
-        }
-    })
 }
 
 /// Mean residual of the current crossings from [`speed_matched_baseline`] (current minus
@@ -259,7 +264,8 @@ pub fn speed_matched_change(
     Ok(sum / current_values.len() as f64)
 }
 
-/// What [`speed_matched_change`] gives when nothing changed, for `current_n` current crossings,
+/// What `change(pseudo-baseline values, speeds, pseudo-current values, speeds)` (for example
+/// [`speed_matched_change`]) gives when nothing changed, for `current_n` current crossings,
 /// estimated from the baseline alone: each draw splits the baseline crossings into a
 /// pseudo-current set of `current_n` and a pseudo-baseline of the rest and takes the change
 /// between them. When the baseline has at most `draws` distinct splits every split is taken
@@ -268,25 +274,6 @@ pub fn speed_matched_change(
 ///
 /// The pseudo-baseline is `current_n` crossings smaller than the real one, so this null is a
 /// little wider than the true one: a threshold read from it errs towards fewer alarms.
-pub fn speed_matched_null(
-    baseline_values: &[f64],
-    baseline_speeds_mps: &[f64],
-    current_n: usize,
-    draws: usize,
-    seed: u64,
-) -> Result<Vec<f64>> {
-    split_null(
-        baseline_values,
-        baseline_speeds_mps,
-        current_n,
-        draws,
-        seed,
-        speed_matched_change,
-    )
-}
-
-/// What `change(pseudo-baseline values, speeds, pseudo-current values, speeds)` gives over
-/// splits of the baseline, as in [`speed_matched_null`], for any change statistic of that form.
 pub fn split_null(
     baseline_values: &[f64],
     baseline_speeds_mps: &[f64],
@@ -392,39 +379,25 @@ pub fn leave_one_out_residuals(values: &[f64], speeds_mps: &[f64]) -> Result<Vec
         });
     }
     check_pairs(["values", "speeds_mps"], values, speeds_mps)?;
-    // Knots: distinct speeds with their mean value, sorted.
-    let mut order: Vec<usize> = (0..values.len()).collect();
-    order.sort_by(|&a, &b| speeds_mps[a].total_cmp(&speeds_mps[b]));
-    let mut knots: Vec<(f64, f64, usize)> = Vec::new();
-    let mut knot_of = vec![0; values.len()];
-    for &i in &order {
-        match knots.last_mut() {
-            Some(k) if (speeds_mps[i] - k.0).abs() < 1e-9 => {
-                k.1 += values[i];
-                k.2 += 1;
-            }
-            _ => knots.push((speeds_mps[i], values[i], 1)),
-        }
-        knot_of[i] = knots.len() - 1;
-    }
-    let knots: Vec<(f64, f64)> = knots.iter().map(|k| (k.0, k.1 / k.2 as f64)).collect();
+    let (knots, knot_of) = speed_knots(values, speeds_mps);
     if knots.len() < 2 {
         // One speed: each crossing against the mean of the others.
         let n = values.len() as f64;
         let sum: f64 = values.iter().sum();
         return Ok(values.iter().map(|y| y - (sum - y) / (n - 1.0)).collect());
     }
+    // Without its own knot, a crossing lies between the two neighbouring knots (or beyond one).
     Ok((0..values.len())
         .map(|i| {
             let k = knot_of[i];
-            let v = speeds_mps[i];
-            let expected = match (k.checked_sub(1).map(|j| knots[j]), knots.get(k + 1)) {
-                (Some(a), Some(b)) => a.1 + (b.1 - a.1) * (v - a.0) / (b.0 - a.0),
-                (Some(a), None) => a.1,
-                (None, Some(b)) => b.1,
-                (None, None) => knots[k].1,
-            };
-            values[i] - expected
+            let neighbours: Vec<(f64, f64)> = [
+                k.checked_sub(1).map(|j| knots[j]),
+                knots.get(k + 1).copied(),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            values[i] - interpolate(&neighbours, speeds_mps[i])
         })
         .collect())
 }
@@ -459,15 +432,11 @@ pub fn speed_weighted_change(
         );
         by_distance.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
         let local = by_distance[..k].iter().map(|p| p.1).sum::<f64>() / k as f64;
+        // A baseline without scatter: every crossing counts the same.
         let var = local.max(floor);
-        if !var.is_finite() || var <= 0.0 {
-            // A baseline without scatter: every crossing counts the same.
-            num += y - expected(v);
-            den += 1.0;
-            continue;
-        }
-        num += (y - expected(v)) / var;
-        den += 1.0 / var;
+        let weight = if var > 0.0 { 1.0 / var } else { 1.0 };
+        num += weight * (y - expected(v));
+        den += weight;
     }
     Ok(num / den)
 }

@@ -1,4 +1,4 @@
-//! The per-bridge alarm threshold: `normalise::speed_matched_null` against a hand-computed
+//! The per-bridge alarm threshold: `normalise::split_null` with the speed-matched change against a hand-computed
 //! enumeration, and the false-alarm rate it gives checked by brute force, with fresh independent
 //! baseline and current sets drawn from a known model in every trial (the truth the threshold
 //! only estimates from one baseline). The scatter-weighted statistic
@@ -7,8 +7,7 @@
 //! threshold still holding its false-alarm rate.
 
 use driveby_dsp::normalise::{
-    leave_one_out_residuals, speed_matched_change, speed_matched_null, speed_weighted_change,
-    split_null,
+    leave_one_out_residuals, speed_matched_change, speed_weighted_change, split_null,
 };
 use driveby_dsp::roc::{count_above, threshold_at_far};
 
@@ -35,7 +34,7 @@ fn small_baselines_enumerate_every_split() {
     // One speed: the change of pseudo-current {i} is v_i minus the mean of the others.
     let v = [0.0, 1.0, 2.0, 3.0];
     let s = [20.0; 4];
-    let null = speed_matched_null(&v, &s, 1, 100, 7).expect("null");
+    let null = split_null(&v, &s, 1, 100, 7, speed_matched_change).expect("null");
     let want = [-2.0, 1.0 - 5.0 / 3.0, 2.0 - 4.0 / 3.0, 2.0];
     assert_eq!(null.len(), 4);
     for (a, b) in null.iter().zip(want) {
@@ -43,22 +42,22 @@ fn small_baselines_enumerate_every_split() {
     }
     // Pairs out of five: all ten, whatever the seed.
     let v5 = [0.1, -0.3, 0.2, 0.5, -0.1];
-    let a = speed_matched_null(&v5, &[20.0; 5], 2, 100, 1).expect("null");
-    let b = speed_matched_null(&v5, &[20.0; 5], 2, 100, 2).expect("null");
+    let a = split_null(&v5, &[20.0; 5], 2, 100, 1, speed_matched_change).expect("null");
+    let b = split_null(&v5, &[20.0; 5], 2, 100, 2, speed_matched_change).expect("null");
     assert_eq!(a.len(), 10);
     assert_eq!(a, b);
     // Random splits are reproducible from the seed, and differ between seeds.
     let big: Vec<f64> = (0..30).map(|k| (k as f64 * 0.7).sin()).collect();
     let speeds: Vec<f64> = (0..30).map(|k| 18.0 + 4.0 * k as f64 / 29.0).collect();
-    let r1 = speed_matched_null(&big, &speeds, 5, 200, 9).expect("null");
-    let r2 = speed_matched_null(&big, &speeds, 5, 200, 9).expect("null");
-    let r3 = speed_matched_null(&big, &speeds, 5, 200, 10).expect("null");
+    let r1 = split_null(&big, &speeds, 5, 200, 9, speed_matched_change).expect("null");
+    let r2 = split_null(&big, &speeds, 5, 200, 9, speed_matched_change).expect("null");
+    let r3 = split_null(&big, &speeds, 5, 200, 10, speed_matched_change).expect("null");
     assert_eq!(r1.len(), 200);
     assert_eq!(r1, r2);
     assert_ne!(r1, r3);
     // A current set as large as the baseline leaves no pseudo-baseline.
-    assert!(speed_matched_null(&v, &s, 4, 100, 7).is_err());
-    assert!(speed_matched_null(&v, &s[..3], 1, 100, 7).is_err());
+    assert!(split_null(&v, &s, 4, 100, 7, speed_matched_change).is_err());
+    assert!(split_null(&v, &s[..3], 1, 100, 7, speed_matched_change).is_err());
 }
 
 /// The model of one crossing's indicator: a smooth, strongly non-linear speed effect (as over one
@@ -80,7 +79,7 @@ fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
     let (mut false_alarms, mut detections) = (0, 0);
     for trial in 0..TRIALS {
         let (bv, bs) = draw_set(n_base, 0.0, &mut r);
-        let null: Vec<f64> = speed_matched_null(&bv, &bs, n_cur, 400, trial as u64)
+        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 400, trial as u64, speed_matched_change)
             .expect("null")
             .iter()
             .map(|c| -c)
