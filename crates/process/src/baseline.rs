@@ -103,8 +103,8 @@ struct BridgeBaseline {
     values: Vec<f64>,
     speeds: Vec<f64>,
     recent: VecDeque<(f64, f64)>,
-    /// Alarm threshold per sliding-set size (index m - 1), computed when first needed.
-    thresholds: Vec<Option<f64>>,
+    /// Alarm threshold per sliding-set size, computed when first needed.
+    thresholds: HashMap<usize, f64>,
 }
 
 /// Baselines of all bridges.
@@ -117,16 +117,11 @@ pub struct Baselines {
 }
 
 impl Baselines {
-    /// Empty baselines of `indicator`, predicted (for the excitation-normalised indicator)
-    /// with `vehicle`.
-    pub fn new(
-        cfg: BaselineConfig,
-        indicator: IndicatorKind,
-        vehicle: Option<VehicleConfig>,
-    ) -> Self {
+    /// Empty baselines of the indicator a processor with (or without) `vehicle` computes.
+    pub fn new(cfg: BaselineConfig, vehicle: Option<VehicleConfig>) -> Self {
         Self {
             cfg,
-            indicator,
+            indicator: IndicatorKind::for_vehicle(vehicle.as_ref()),
             vehicle,
             bridges: HashMap::new(),
         }
@@ -142,7 +137,7 @@ impl Baselines {
                 using: self.indicator.name(),
             });
         }
-        if self.indicator == IndicatorKind::ExcitationNorm && s.vehicle != self.vehicle {
+        if s.vehicle != self.vehicle {
             return Err(RestoreError::OtherVehicle {
                 bridge: s.bridge_id.clone(),
             });
@@ -175,7 +170,7 @@ impl Baselines {
                     .copied()
                     .zip(s.recent_speeds_mps.iter().copied())
                     .collect(),
-                thresholds: Vec::new(),
+                thresholds: HashMap::new(),
             },
         );
         Ok(())
@@ -225,15 +220,12 @@ impl Baselines {
         let m = cur_v.len();
         let statistic = change_statistic(&b.values, &b.speeds, &cur_v, &cur_s)?;
         let expected = speed_matched_baseline(&b.values, &b.speeds).ok()?(speed);
-        if b.thresholds.len() < m {
-            b.thresholds.resize(m, None);
-        }
-        let threshold = match b.thresholds[m - 1] {
-            Some(t) => t,
+        let threshold = match b.thresholds.get(&m) {
+            Some(&t) => t,
             None => {
                 let far = cfg.false_alarm_rate;
                 let t = alarm_threshold(&report.bridge_id, &b.values, &b.speeds, m, far)?;
-                b.thresholds[m - 1] = Some(t);
+                b.thresholds.insert(m, t);
                 t
             }
         };

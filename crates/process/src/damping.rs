@@ -37,6 +37,14 @@ pub enum IndicatorKind {
 }
 
 impl IndicatorKind {
+    /// The indicator a processor with (or without) the vehicle's axles computes.
+    pub fn for_vehicle(vehicle: Option<&VehicleConfig>) -> Self {
+        match vehicle {
+            Some(_) => Self::ExcitationNorm,
+            None => Self::PaperPeak,
+        }
+    }
+
     /// The name used in logs and the store.
     pub fn name(self) -> &'static str {
         match self {

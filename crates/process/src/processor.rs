@@ -50,10 +50,6 @@ impl Processor {
     /// A processor for these bridges, trailer and settings.
     pub fn new(bridges: &[BridgeEntry], trailer: &TrailerConfig, config: &ProcessConfig) -> Self {
         let keep_s = config.buffer.seconds;
-        let indicator = match trailer.vehicle {
-            Some(_) => IndicatorKind::ExcitationNorm,
-            None => IndicatorKind::PaperPeak,
-        };
         Self {
             config: config.clone(),
             bridges: bridges.to_vec(),
@@ -71,7 +67,7 @@ impl Processor {
             speed: SpeedTrack::new(keep_s),
             gnss_speed: SpeedTrack::new(keep_s),
             truths: Vec::new(),
-            baselines: Baselines::new(config.baseline, indicator, trailer.vehicle.clone()),
+            baselines: Baselines::new(config.baseline, trailer.vehicle.clone()),
             pending: Vec::new(),
             detected: Vec::new(),
             outputs: Vec::new(),
@@ -90,10 +86,7 @@ impl Processor {
 
     /// The damping indicator the baselines compare.
     pub fn indicator(&self) -> IndicatorKind {
-        match self.vehicle {
-            Some(_) => IndicatorKind::ExcitationNorm,
-            None => IndicatorKind::PaperPeak,
-        }
+        IndicatorKind::for_vehicle(self.vehicle.as_ref())
     }
 
     /// The current baseline of a bridge.

@@ -221,7 +221,6 @@ fn without_the_vehicle_the_paper_peak_is_the_indicator() {
     assert_eq!(d.value, r[0].peak_psd.expect("peak").ln());
     let b = Baselines::new(
         ProcessConfig::default().baseline,
-        IndicatorKind::ExcitationNorm,
         TrailerConfig::default().vehicle,
     );
     assert_eq!(

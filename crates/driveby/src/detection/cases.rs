@@ -3,6 +3,7 @@
 //! crossings and trials. The full plan and the `--quick` plan differ only in size.
 
 use driveby_vbi::RoadClass;
+use driveby_wire::config::BaselineConfig;
 use serde::Serialize;
 
 /// One monitored bridge with one trailer: everything shared by all its crossings.
@@ -122,7 +123,8 @@ pub struct Plan {
     /// crossings against N current ones).
     pub reference_baseline: usize,
     /// Designs `[baseline crossings, sliding set]` checked with the processor's own alarm
-    /// (detection::deployed); the first is the one the processor ships.
+    /// (detection::deployed); in the full plan the first is the one the processor ships
+    /// (`BaselineConfig::default()`).
     pub deployed: Vec<[usize; 2]>,
 }
 
@@ -155,7 +157,15 @@ impl Plan {
             false_alarm_rate: 0.05,
             required_detection: 0.95,
             reference_baseline: 50,
-            deployed: vec![[50, 20], [50, 10], [100, 10], [200, 10]],
+            deployed: {
+                let shipped = BaselineConfig::default();
+                vec![
+                    [shipped.crossings, shipped.sliding],
+                    [50, 10],
+                    [100, 10],
+                    [200, 10],
+                ]
+            },
         }
     }
 

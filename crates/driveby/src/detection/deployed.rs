@@ -9,6 +9,7 @@
 use anyhow::{Context as _, Result};
 use driveby_dsp::roc::Proportion;
 use driveby_process::baseline::{alarm_threshold, change_statistic};
+use driveby_wire::config::BaselineConfig;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -87,7 +88,9 @@ fn run_design(
             p.len()
         );
     }
-    // Per trial: alarm (true/false) for each state's sliding set against one baseline.
+    // Per trial: alarm (true/false) for each state's sliding set against one baseline, at the
+    // false-alarm rate the processor ships with.
+    let shipped_far = BaselineConfig::default().false_alarm_rate;
     let design = ((nb as u64) << 32) | m as u64;
     let alarms: Vec<Vec<bool>> = (0..plan.trials)
         .into_par_iter()
@@ -96,8 +99,8 @@ fn run_design(
             let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &key);
             let base = distinct(base_pool, &[], nb, &mut rng);
             let (bv, bs) = split(base_pool, &base);
-            let threshold = alarm_threshold(case_id, &bv, &bs, m, plan.false_alarm_rate)
-                .context("alarm threshold")?;
+            let threshold =
+                alarm_threshold(case_id, &bv, &bs, m, shipped_far).context("alarm threshold")?;
             (0..STATES.len())
                 .map(|s| {
                     let taken: &[usize] = if s == 0 { &base } else { &[] };
