@@ -18,10 +18,10 @@ use std::time::{Duration, Instant};
 
 use driveby_process::store::Store;
 use driveby_process::testing::publisher::{
-    SimPublisher, nodes_named, service_exists, unique_services,
+    SimPublisher, iceoryx2_toml, nodes_named, service_exists, unique_services,
 };
 use driveby_process::testing::{Msg, Run, T0_NS, demo_bridge, scratch, simulate, streams};
-use driveby_wire::config::{Iceoryx2Config, ReportServiceConfig, ServiceConfig, TrailerConfig};
+use driveby_wire::config::{Iceoryx2Config, ReportServiceConfig, TrailerConfig};
 use serde_json::Value;
 
 /// Stream time between crossings, ns.
@@ -34,19 +34,6 @@ struct Setup {
     node_name: String,
 }
 
-fn service_toml(name: &str, s: &ServiceConfig) -> String {
-    format!(
-        "[{name}]\nservice = {:?}\nevent = {:?}\nsubscriber_max_buffer_size = {}\n\
-         history_size = {}\nmax_subscribers = {}\nmax_publishers = {}\n\n",
-        s.service,
-        s.event,
-        s.subscriber_max_buffer_size,
-        s.history_size,
-        s.max_subscribers,
-        s.max_publishers
-    )
-}
-
 /// A scratch folder with process.toml (unique iceoryx2 names, a short stale time, the database
 /// beside it), iceoryx2.toml and the committed bridges and trailer files.
 fn setup(tag: &str) -> Setup {
@@ -56,15 +43,11 @@ fn setup(tag: &str) -> Setup {
         std::fs::copy(firmware.join(f), dir.join(f)).expect("copy config");
     }
     let (ice, report) = unique_services(tag);
-    let mut text = String::from("node_name = \"unused\"\n\n");
-    for (name, s) in [
-        ("accel", &ice.accel),
-        ("gnss", &ice.gnss),
-        ("speed", &ice.speed),
-        ("health", &ice.health),
-    ] {
-        text += &service_toml(name, s);
-    }
+    let file = Iceoryx2Config {
+        node_name: "unused".to_string(),
+        ..ice.clone()
+    };
+    let text = iceoryx2_toml(&file);
     std::fs::write(dir.join("iceoryx2.toml"), text).expect("write iceoryx2.toml");
     let node_name = format!("driveby-process-{tag}-{}", std::process::id());
     let process = format!(

@@ -14,9 +14,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
-use driveby_process::testing::publisher::unique_services;
+use driveby_process::testing::publisher::{iceoryx2_toml, unique_services};
 use driveby_process::testing::scratch;
-use driveby_wire::config::ServiceConfig;
+use driveby_wire::config::Iceoryx2Config;
 use serde::Deserialize;
 use serde_json::Value;
 
@@ -264,19 +264,6 @@ fn corpus_matches_manifest_offline_and_live() {
     );
 }
 
-fn service_toml(name: &str, s: &ServiceConfig) -> String {
-    format!(
-        "[{name}]\nservice = {:?}\nevent = {:?}\nsubscriber_max_buffer_size = {}\n\
-         history_size = {}\nmax_subscribers = {}\nmax_publishers = {}\n\n",
-        s.service,
-        s.event,
-        s.subscriber_max_buffer_size,
-        s.history_size,
-        s.max_subscribers,
-        s.max_publishers
-    )
-}
-
 /// A scratch folder with iceoryx2.toml (names unique to this test), process.toml for the
 /// processor and acquire.toml for the replay, beside copies of the committed config files.
 fn setup() -> (PathBuf, String) {
@@ -287,15 +274,11 @@ fn setup() -> (PathBuf, String) {
     }
     let (ice, report) = unique_services("replay");
     let pid = std::process::id();
-    let mut text = format!("node_name = \"driveby-replay-{pid}\"\n\n");
-    for (name, s) in [
-        ("accel", &ice.accel),
-        ("gnss", &ice.gnss),
-        ("speed", &ice.speed),
-        ("health", &ice.health),
-    ] {
-        text += &service_toml(name, s);
-    }
+    let file = Iceoryx2Config {
+        node_name: format!("driveby-replay-{pid}"),
+        ..ice.clone()
+    };
+    let text = iceoryx2_toml(&file);
     std::fs::write(dir.join("iceoryx2.toml"), text).expect("write iceoryx2.toml");
     let node_name = format!("driveby-process-replay-{pid}");
     let process = format!(

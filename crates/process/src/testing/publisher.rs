@@ -120,6 +120,29 @@ pub fn unique_services(tag: &str) -> (Iceoryx2Config, driveby_wire::config::Repo
     (ice, rep)
 }
 
+/// `ice` as the text of an iceoryx2.toml, for child processes started by tests.
+pub fn iceoryx2_toml(ice: &Iceoryx2Config) -> String {
+    let mut text = format!("node_name = {:?}\n\n", ice.node_name);
+    for (name, s) in [
+        ("accel", &ice.accel),
+        ("gnss", &ice.gnss),
+        ("speed", &ice.speed),
+        ("health", &ice.health),
+    ] {
+        text += &format!(
+            "[{name}]\nservice = {:?}\nevent = {:?}\nsubscriber_max_buffer_size = {}\n\
+             history_size = {}\nmax_subscribers = {}\nmax_publishers = {}\n\n",
+            s.service,
+            s.event,
+            s.subscriber_max_buffer_size,
+            s.history_size,
+            s.max_subscribers,
+            s.max_publishers
+        );
+    }
+    text
+}
+
 /// iceoryx2 nodes named `name` (alive, dead or otherwise listed) on this machine.
 pub fn nodes_named(name: &str) -> usize {
     let mut n = 0;
