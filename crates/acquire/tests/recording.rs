@@ -50,6 +50,7 @@ fn python_mcap_reads_a_recording_and_its_topics() {
         assert_eq!(v["encodings"][t.name][0], "json", "{}", t.name);
         assert_eq!(v["encodings"][t.name][1], "jsonschema", "{}", t.name);
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -84,6 +85,7 @@ fn rotation_by_size_makes_several_complete_files() {
         );
     }
     assert_eq!(total, n, "every message in exactly one file");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The child side of the SIGKILL test: records forever, flushing every 100 ms.
@@ -141,4 +143,5 @@ fn sigkill_leaves_readable_chunks_and_recover_repairs_them() {
         v["chunks"].as_u64().unwrap_or(0) >= 1,
         "recovered file has a summary"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -129,6 +129,7 @@ fn candump_log_replays_and_survives_bad_lines() {
         err.contains("candump log") && err.contains("/nonexistent/bus.log"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -156,6 +157,7 @@ fn mcap_recording_replays_to_the_same_outputs() {
         err.contains("not.mcap") && err.contains("not an MCAP file"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

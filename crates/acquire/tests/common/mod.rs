@@ -86,7 +86,8 @@ pub fn record(source: &mut dyn FrameSource, path: &Path) -> RunSummary {
     run(source, &mut core, &mut sinks, &opts, &mut NoSupervisor).expect("run")
 }
 
-/// A fresh scratch folder under the target's temp dir.
+/// A fresh scratch folder under the system temp dir; a test removes it when it passes, so a
+/// failed one leaves its files for inspection.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("driveby-acquire-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
