@@ -250,16 +250,50 @@ fn print_table(rows: &[HistoryRow]) {
 /// iceoryx2's files in /dev/shm and /tmp/iceoryx2, to check that the demo leaves none.
 fn ipc_files() -> BTreeSet<String> {
     let mut out = BTreeSet::new();
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            continue;
-        };
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with("iox2") || dir.ends_with("iceoryx2") {
-                out.insert(format!("{dir}/{name}"));
+            if name.starts_with("iox2") {
+                out.insert(format!("/dev/shm/{name}"));
             }
         }
     }
+    // iceoryx2 keeps its node and service folders once made; only files in them are residue.
+    files_under(Path::new("/tmp/iceoryx2"), &mut out);
     out
+}
+
+fn files_under(dir: &Path, out: &mut BTreeSet<String>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let path = e.path();
+        if e.file_type().is_ok_and(|t| t.is_dir()) {
+            files_under(&path, out);
+        } else {
+            out.insert(path.display().to_string());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn residue_is_files_at_any_depth_not_the_folders_that_hold_them() {
+        let root = std::env::temp_dir().join(format!("driveby-residue-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("nodes/a")).expect("folders");
+        std::fs::create_dir_all(root.join("services")).expect("folders");
+        let mut found = BTreeSet::new();
+        files_under(&root, &mut found);
+        assert!(found.is_empty(), "empty folders are not residue: {found:?}");
+        std::fs::write(root.join("nodes/a/node.static"), b"x").expect("file");
+        files_under(&root, &mut found);
+        let expected = root.join("nodes/a/node.static").display().to_string();
+        assert_eq!(found.into_iter().collect::<Vec<_>>(), vec![expected]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
 }
