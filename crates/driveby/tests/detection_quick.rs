@@ -67,6 +67,7 @@ fn quick_study_writes_report_json_and_figures_reproducibly() {
     let report = std::fs::read_to_string(a.join("REPORT.md")).expect("report");
     assert!(report.contains("## Headline") && report.contains("paper_peak_psd"));
     assert!(report.contains("## The processor's alarm, as shipped"));
+    assert!(report.contains("## Where the scatter comes from"));
 
     let b = out_dir("b");
     detection::run(&detection::DetectionArgs {
@@ -84,4 +85,38 @@ fn quick_study_writes_report_json_and_figures_reproducibly() {
     assert_eq!(strip(&a), strip(&b), "same seed, same study");
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+/// The error budget's runs are controlled comparisons: with the study's own nuisances, its
+/// baseline-only pool is crossing for crossing the full pool's baseline state (same road,
+/// trailer, speeds and draws); and more damping lowers the predicted peak on average.
+#[test]
+fn budget_runs_repeat_the_study_crossings_and_damping_lowers_the_prediction() {
+    use detection::cases::{Plan, STATES};
+    let plan = Plan::quick();
+    let case = detection::cases::Case {
+        pool_per_state: 3,
+        ..plan.cases[0].clone()
+    };
+    let full = detection::pool::simulate_case(&case, 0, &plan.variation, 5).expect("full pool");
+    let base = detection::pool::simulate_states(&case, 0, &plan.variation, 5, 1).expect("one");
+    assert_eq!(full.states.len(), STATES.len());
+    assert_eq!(base.states.len(), 1);
+    let key = |p: &detection::pool::Pool| -> Vec<(f64, f64)> {
+        p.states[0]
+            .iter()
+            .map(|x| (x.speed_mps, x.peak_psd))
+            .collect()
+    };
+    assert_eq!(key(&full), key(&base));
+
+    let budget = detection::budget::run(&case, 0, &plan.variation, 5, 4).expect("budget");
+    assert_eq!(budget.rows.len(), 6);
+    for r in &budget.rows {
+        assert!(r.residual_rms.is_finite() && r.residual_rms > 0.0, "{r:?}");
+    }
+    let s = &budget.sensitivity;
+    let mean = s.ln_change.iter().sum::<f64>() / s.ln_change.len() as f64;
+    assert!(mean < 0.0, "damping up, predicted peak down: {s:?}");
+    assert!(s.weighting_gain_bound >= 1.0, "{s:?}");
 }

@@ -126,6 +126,8 @@ pub struct Plan {
     /// (detection::deployed); in the full plan the first is the one the processor ships
     /// (`BaselineConfig::default()`).
     pub deployed: Vec<[usize; 2]>,
+    /// Unchanged-state crossings per run of the headline case's error budget (detection::budget).
+    pub budget_crossings: usize,
 }
 
 fn case(span_m: f64, road: RoadClass, mismatch: f64, pool: usize) -> Case {
@@ -166,6 +168,7 @@ impl Plan {
                     [200, 10],
                 ]
             },
+            budget_crossings: 150,
         }
     }
 
@@ -181,6 +184,7 @@ impl Plan {
             required_detection: 0.95,
             reference_baseline: 10,
             deployed: vec![[5, 2], [6, 1]],
+            budget_crossings: 10,
         }
     }
 }

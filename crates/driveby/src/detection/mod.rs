@@ -5,8 +5,10 @@
 //! to [`features`]) → [`trials`] (resampled baseline/current sets, every [`indicators`]
 //! statistic, ROC area and detection rate at 5 % false alarms) and [`deployed`] (the processor's
 //! own self-calibrated alarm on the same crossings) → [`report`] (detection.json, REPORT.md) and
-//! [`plot`] (PNG figures).
+//! [`plot`] (PNG figures). [`budget`] re-simulates the headline bridge one nuisance at a time
+//! to show where the indicator's scatter comes from.
 
+pub mod budget;
 pub mod cases;
 pub mod deployed;
 pub mod features;
@@ -51,6 +53,7 @@ pub struct Timing {
     pub total_s: f64,
     pub threads: usize,
     pub crossings_simulated: usize,
+    pub budget_s: f64,
 }
 
 /// Runs the study and writes its outputs.
@@ -103,8 +106,22 @@ pub fn run(args: &DetectionArgs) -> Result<()> {
             &plan,
         ));
     }
+    let t_budget = Instant::now();
+    let head = plan
+        .cases
+        .get(plan.headline_case)
+        .context("the plan has no headline case")?;
+    let budget = budget::run(
+        head,
+        plan.headline_case,
+        &plan.variation,
+        args.seed,
+        plan.budget_crossings,
+    )
+    .context("the error budget")?;
+    timing.budget_s = t_budget.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let mut study = report::Study::new(&plan, args.seed, args.quick, outcomes)?;
+    let mut study = report::Study::new(&plan, args.seed, args.quick, outcomes, budget)?;
     plot::write_all(&args.out, &study, &plan)?;
     timing.output_s = t2.elapsed().as_secs_f64();
     timing.total_s = start.elapsed().as_secs_f64();

@@ -115,10 +115,22 @@ fn nominal_half_car(v: &VehicleModel) -> Result<HalfCar> {
 
 /// Simulates and reduces every crossing of `case` (all states), in parallel.
 pub fn simulate_case(case: &Case, case_index: usize, var: &Variation, seed: u64) -> Result<Pool> {
+    simulate_states(case, case_index, var, seed, STATES.len())
+}
+
+/// As [`simulate_case`] for the first `state_count` states only; each crossing gets the same
+/// road, trailer, speed and draws as in the full pool.
+pub fn simulate_states(
+    case: &Case,
+    case_index: usize,
+    var: &Variation,
+    seed: u64,
+    state_count: usize,
+) -> Result<Pool> {
     let case_key = case_index as u64;
     let nominal = VehiclePreset::TruckTrailer.model()?;
     let vehicle = mismatched_vehicle(case.axle_mismatch_percent, seed ^ (case_key << 32))?;
-    let bridges: Vec<Bridge> = STATES
+    let bridges: Vec<Bridge> = STATES[..state_count.min(STATES.len())]
         .iter()
         .map(|s| bridge_for(case.span_m, s.damping_percent, s.crack_delta))
         .collect::<Result<_>>()?;
@@ -157,7 +169,7 @@ pub fn simulate_case(case: &Case, case_index: usize, var: &Variation, seed: u64)
             loads_n: nominal.matrices()?.static_loads_n,
         },
     };
-    let jobs: Vec<(usize, usize)> = (0..STATES.len())
+    let jobs: Vec<(usize, usize)> = (0..bridges.len())
         .flat_map(|s| (0..case.pool_per_state).map(move |i| (s, i)))
         .collect();
     let reduced: Vec<Features> = jobs
@@ -180,7 +192,7 @@ pub fn simulate_case(case: &Case, case_index: usize, var: &Variation, seed: u64)
                 .with_context(|| format!("{} state {} crossing {i}", case.id, STATES[s].id))
         })
         .collect::<Result<_>>()?;
-    let mut states: Vec<Vec<Features>> = vec![Vec::new(); STATES.len()];
+    let mut states: Vec<Vec<Features>> = vec![Vec::new(); bridges.len()];
     for ((s, _), f) in jobs.iter().zip(reduced) {
         states[*s].push(f);
     }

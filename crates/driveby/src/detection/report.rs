@@ -7,6 +7,7 @@ use driveby_dsp::normalise::fit_line;
 use serde::Serialize;
 
 use super::Timing;
+use super::budget::ErrorBudget;
 use super::cases::{Case, HEADLINE_STATE, Plan, STATES};
 use super::deployed::DeployedRow;
 use super::indicators::{Indicator, Target};
@@ -313,10 +314,17 @@ pub struct Study {
     pub plan: Plan,
     pub indicators: Vec<IndicatorInfo>,
     pub cases: Vec<CaseOutcome>,
+    pub error_budget: ErrorBudget,
 }
 
 impl Study {
-    pub fn new(plan: &Plan, seed: u64, quick: bool, mut cases: Vec<CaseOutcome>) -> Result<Self> {
+    pub fn new(
+        plan: &Plan,
+        seed: u64,
+        quick: bool,
+        mut cases: Vec<CaseOutcome>,
+        error_budget: ErrorBudget,
+    ) -> Result<Self> {
         // Per-crossing scatter and the second design's cells only for the headline case.
         for (i, c) in cases.iter_mut().enumerate() {
             if i != plan.headline_case {
@@ -393,6 +401,7 @@ impl Study {
             plan: plan.clone(),
             indicators,
             cases,
+            error_budget,
         })
     }
 }

@@ -191,6 +191,8 @@ pub fn markdown(study: &Study, plan: &Plan) -> String {
         }
     }
 
+    error_budget(&mut s, study, plan);
+
     let _ = writeln!(s, "\n## Calibration of the t statistic (headline case)\n");
     let _ = writeln!(
         s,
@@ -344,4 +346,93 @@ pub fn needed_table(out: &mut String, o: &CaseOutcome, plan: &Plan, reference: b
         }
         let _ = writeln!(out);
     }
+}
+
+/// Where the shipped indicator's scatter comes from (detection::budget), and how much the
+/// change moves it.
+fn error_budget(out: &mut String, study: &Study, plan: &Plan) {
+    let b = &study.error_budget;
+    let head = &study.cases[plan.headline_case];
+    let measured = head.states[HEADLINE_STATE].mean_ln_excitation_norm
+        - head.states[0].mean_ln_excitation_norm;
+    let sens = &b.sensitivity;
+    let (lo, hi) = sens
+        .ln_change
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &s| {
+            (lo.min(s), hi.max(s))
+        });
+    let _ = writeln!(out, "\n## Where the scatter comes from (headline case)\n");
+    let _ = writeln!(
+        out,
+        "The unchanged bridge of `{}` simulated again with one nuisance at a time: the same \
+         road, trailer and speeds, {} crossings per run. The scatter is the RMS of the \
+         leave-one-out speed-matched residuals of ln(peak / predicted peak), the quantity the \
+         processor's statistic weighs (`detection::budget`).\n",
+        b.case,
+        b.rows.first().map_or(0, |r| r.crossings)
+    );
+    let _ = writeln!(out, "| nuisance | residual RMS | variance / all |");
+    let _ = writeln!(out, "|---|---|---|");
+    for r in &b.rows {
+        let _ = writeln!(
+            out,
+            "| {} | {:.3} | {:.2} |",
+            r.source, r.residual_rms, r.variance_share
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\nThe single nuisances' variances above the speed-only floor, plus the floor, add up \
+         to {:.2} of the all-nuisance variance (1 when they add independently).\n",
+        b.parts_over_all
+    );
+    let singles = b.rows.get(1..b.rows.len().saturating_sub(1)).unwrap_or(&[]);
+    if let Some(largest) = singles
+        .iter()
+        .max_by(|a, b| a.residual_rms.total_cmp(&b.residual_rms))
+    {
+        let floor = b.rows.first().map_or(f64::NAN, |r| r.residual_rms);
+        let mismatch = singles
+            .iter()
+            .find(|r| r.source == "sensor-axle mismatch")
+            .map_or(f64::NAN, |r| r.residual_rms);
+        let _ = writeln!(
+            out,
+            "- The largest single source is **{}** ({:.2} of the all-nuisance variance). What changes \
+             from crossing to crossing is what no baseline can learn. A fixed axle mismatch \
+             leaves a road residue that repeats at the same speed (one road, one trailer), so \
+             speed matching absorbs it: {mismatch:.3} against the speed-only floor of \
+             {floor:.3}.",
+            largest.source, largest.variance_share
+        );
+        if largest.source == "sensor noise" {
+            let _ = writeln!(
+                out,
+                "- The noise is {} % of each channel's standard deviation, and the channels are \
+                 dominated by the trailer's ride on the road, which the difference cancels: \
+                 against the bridge's part of the difference the noise is large. The \
+                 accelerometers' noise floor is the first lever on the crossings needed.",
+                plan.variation.noise_percent
+            );
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "The change to detect: {} % -> {} % damping moves the simulated crossings' mean \
+         indicator by {measured:+.3}; the moving-load prediction alone says {lo:+.3} to \
+         {hi:+.3} over {:.0}-{:.0} m/s. Weighting each crossing by its own predicted \
+         sensitivity could shorten the crossings needed by at most a factor {:.3}{}",
+        sens.from_damping_percent,
+        sens.to_damping_percent,
+        plan.variation.speed_min_mps,
+        plan.variation.speed_max_mps,
+        sens.weighting_gain_bound,
+        if sens.weighting_gain_bound < 1.1 {
+            ", so the processor does not weight by it."
+        } else {
+            "."
+        }
+    );
 }
