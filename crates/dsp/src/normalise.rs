@@ -292,6 +292,38 @@ pub fn split_null(
     }
     check_finite("baseline_values", baseline_values)?;
     check_finite("baseline_speeds_mps", baseline_speeds_mps)?;
+    split_null_by(n, current_n, draws, seed, |in_current| {
+        let (base_v, cur_v) = partition(baseline_values, in_current);
+        let (base_s, cur_s) = partition(baseline_speeds_mps, in_current);
+        change(&base_v, &base_s, &cur_v, &cur_s)
+    })
+}
+
+/// One split of [`split_null_by`] applied to a per-crossing quantity: (the pseudo-baseline's
+/// entries, the pseudo-current set's), each in input order.
+pub fn partition(x: &[f64], in_current: &[bool]) -> (Vec<f64>, Vec<f64>) {
+    let (mut rest, mut current) = (Vec::new(), Vec::new());
+    for (&v, &c) in x.iter().zip(in_current) {
+        if c {
+            current.push(v);
+        } else {
+            rest.push(v);
+        }
+    }
+    (rest, current)
+}
+
+/// The splits of [`split_null`] for statistics that need more of each crossing than its value
+/// and speed: `split_change(in_current)` gets, per baseline crossing, whether this split puts
+/// it in the pseudo-current set, and returns the statistic of that split. Same splits, same
+/// order, for the same `n`, `current_n`, `draws` and `seed`.
+pub fn split_null_by(
+    n: usize,
+    current_n: usize,
+    draws: usize,
+    seed: u64,
+    mut split_change: impl FnMut(&[bool]) -> Result<f64>,
+) -> Result<Vec<f64>> {
     if current_n == 0 {
         return Err(DspError::Empty { what: "current_n" });
     }
@@ -305,29 +337,19 @@ pub fn split_null(
     if draws == 0 {
         return Err(DspError::Empty { what: "draws" });
     }
-    let split_change = |current: &[usize]| -> Result<f64> {
-        let mut in_current = vec![false; n];
+    let mut in_current = vec![false; n];
+    let mut change_of = |current: &[usize]| -> Result<f64> {
+        in_current.iter_mut().for_each(|c| *c = false);
         for &i in current {
             in_current[i] = true;
         }
-        let pick = |x: &[f64], keep: bool| -> Vec<f64> {
-            (0..n)
-                .filter(|&i| in_current[i] == keep)
-                .map(|i| x[i])
-                .collect()
-        };
-        change(
-            &pick(baseline_values, false),
-            &pick(baseline_speeds_mps, false),
-            &pick(baseline_values, true),
-            &pick(baseline_speeds_mps, true),
-        )
+        split_change(&in_current)
     };
     let mut out = Vec::new();
     if binomial(n, current_n) <= draws as f64 {
         let mut combo: Vec<usize> = (0..current_n).collect();
         loop {
-            out.push(split_change(&combo)?);
+            out.push(change_of(&combo)?);
             // Next combination in lexicographic order.
             let Some(i) = (0..current_n).rev().find(|&i| combo[i] < n - current_n + i) else {
                 break;
@@ -347,7 +369,7 @@ pub fn split_null(
                 let j = k + (splitmix64(&mut state) % (n - k) as u64) as usize;
                 order.swap(k, j);
             }
-            out.push(split_change(&order[..current_n])?);
+            out.push(change_of(&order[..current_n])?);
         }
     }
     Ok(out)
@@ -413,7 +435,65 @@ pub fn speed_weighted_change(
     current_values: &[f64],
     current_speeds_mps: &[f64],
 ) -> Result<f64> {
+    // Equal sensitivities: the fitted amplitude is the weighted mean, term for term.
+    sensitivity_weighted_change(
+        baseline_values,
+        baseline_speeds_mps,
+        current_values,
+        current_speeds_mps,
+        &vec![1.0; current_values.len()],
+    )
+}
+
+/// The matched-filter form of [`speed_weighted_change`] when each current crossing's expected
+/// response to the change is known up to one factor, `sensitivity[i]` (for example the
+/// moving-load prediction's change at that speed): the least-squares amplitude
+/// `sum(w s r) / sum(w s^2)` with `w` the inverse local variance. It is in units of the
+/// change that `sensitivity` describes (1 = that change). Errors when every sensitivity is 0.
+pub fn sensitivity_weighted_change(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_values: &[f64],
+    current_speeds_mps: &[f64],
+    sensitivity: &[f64],
+) -> Result<f64> {
     check_current(current_values, current_speeds_mps)?;
+    check_pairs(
+        ["current_values", "sensitivity"],
+        current_values,
+        sensitivity,
+    )?;
+    let (residuals, variances) = weighted_residuals(
+        baseline_values,
+        baseline_speeds_mps,
+        current_values,
+        current_speeds_mps,
+    )?;
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((r, var), s) in residuals.iter().zip(&variances).zip(sensitivity) {
+        // A baseline without scatter: every crossing counts the same.
+        let weight = if *var > 0.0 { 1.0 / var } else { 1.0 };
+        num += weight * s * r;
+        den += weight * s * s;
+    }
+    if !den.is_finite() || den <= 0.0 {
+        return Err(DspError::InvalidParameter {
+            what: "sensitivity",
+            value: den,
+            reason: "no current crossing responds to the change",
+        });
+    }
+    Ok(num / den)
+}
+
+/// Each current crossing's speed-matched residual and the baseline's local residual variance
+/// at its speed (floored), as [`speed_weighted_change`] describes.
+fn weighted_residuals(
+    baseline_values: &[f64],
+    baseline_speeds_mps: &[f64],
+    current_values: &[f64],
+    current_speeds_mps: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let loo = leave_one_out_residuals(baseline_values, baseline_speeds_mps)?;
     let expected = speed_matched_baseline(baseline_values, baseline_speeds_mps)?;
     let n = loo.len();
@@ -421,7 +501,8 @@ pub fn speed_weighted_change(
     let overall = loo.iter().map(|r| r * r).sum::<f64>() / n as f64;
     let floor = 0.1 * overall;
     let mut by_distance: Vec<(f64, f64)> = Vec::with_capacity(n);
-    let (mut num, mut den) = (0.0, 0.0);
+    let mut residuals = Vec::with_capacity(current_values.len());
+    let mut variances = Vec::with_capacity(current_values.len());
     for (&y, &v) in current_values.iter().zip(current_speeds_mps) {
         by_distance.clear();
         by_distance.extend(
@@ -432,11 +513,8 @@ pub fn speed_weighted_change(
         );
         by_distance.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
         let local = by_distance[..k].iter().map(|p| p.1).sum::<f64>() / k as f64;
-        // A baseline without scatter: every crossing counts the same.
-        let var = local.max(floor);
-        let weight = if var > 0.0 { 1.0 / var } else { 1.0 };
-        num += weight * (y - expected(v));
-        den += weight;
+        residuals.push(y - expected(v));
+        variances.push(local.max(floor));
     }
-    Ok(num / den)
+    Ok((residuals, variances))
 }

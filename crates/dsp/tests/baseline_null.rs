@@ -4,10 +4,14 @@
 //! only estimates from one baseline). The scatter-weighted statistic
 //! (`normalise::speed_weighted_change`): its leave-one-out residuals by hand, and on a model
 //! whose scatter changes with speed, a smaller spread than the unweighted one with the split
-//! threshold still holding its false-alarm rate.
+//! threshold still holding its false-alarm rate. The matched-filter form
+//! (`normalise::sensitivity_weighted_change`, of which the scatter-weighted mean is the case of
+//! equal sensitivities): it recovers the amplitude of a change whose size varies with speed,
+//! and `split_null_by` gives the same splits as `split_null`.
 
 use driveby_dsp::normalise::{
-    leave_one_out_residuals, speed_matched_change, speed_weighted_change, split_null,
+    leave_one_out_residuals, sensitivity_weighted_change, speed_matched_change,
+    speed_weighted_change, split_null, split_null_by,
 };
 use driveby_dsp::roc::{count_above, threshold_at_far};
 
@@ -181,4 +185,60 @@ fn scatter_weights_narrow_the_statistic_where_scatter_depends_on_speed() {
         "false-alarm rate {far_seen}"
     );
     assert!(pd_seen > 0.6, "detection {pd_seen}");
+}
+
+#[test]
+fn sensitivity_weights_recover_a_change_that_depends_on_speed() {
+    let mut r = Draws(0x5e45_0000_0000_0001);
+    let shape = |v: f64| (1.3 * v).sin();
+    // How much the change moves each crossing: nothing at 18 m/s, fully at 22 m/s.
+    let sens = |v: f64| (v - 18.0) / 4.0;
+    let bs: Vec<f64> = (0..200).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+    let bv: Vec<f64> = bs.iter().map(|&v| shape(v) + 0.05 * r.normal()).collect();
+    let cs: Vec<f64> = (0..400).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+    let cv: Vec<f64> = cs
+        .iter()
+        .map(|&v| shape(v) - 0.3 * sens(v) + 0.05 * r.normal())
+        .collect();
+    let cw: Vec<f64> = cs.iter().map(|&v| sens(v)).collect();
+    let a = sensitivity_weighted_change(&bv, &bs, &cv, &cs, &cw).expect("amplitude");
+    eprintln!("fitted amplitude {a:.4} (true -0.3)");
+    assert!((a + 0.3).abs() < 0.02, "amplitude {a}");
+    // The amplitude is in units of the sensitivity: doubling it halves the amplitude.
+    let doubled: Vec<f64> = cw.iter().map(|w| 2.0 * w).collect();
+    let half = sensitivity_weighted_change(&bv, &bs, &cv, &cs, &doubled).expect("doubled");
+    assert!((half - a / 2.0).abs() < 1e-12, "{half} against {a} / 2");
+    // No crossing responds: refused, not a division by zero.
+    let zeros = vec![0.0; cs.len()];
+    assert!(sensitivity_weighted_change(&bv, &bs, &cv, &cs, &zeros).is_err());
+    assert!(sensitivity_weighted_change(&bv, &bs, &cv, &cs, &zeros[..3]).is_err());
+}
+
+#[test]
+fn split_null_by_gives_the_splits_of_split_null() {
+    let mut r = Draws(0x5e45_0000_0000_0002);
+    let speeds: Vec<f64> = (0..30).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+    let values: Vec<f64> = speeds.iter().map(|&v| v.sin() + r.normal()).collect();
+    for (m, draws) in [(2, 1000), (5, 300)] {
+        let a = split_null(&values, &speeds, m, draws, 11, speed_weighted_change).expect("a");
+        // The mask by hand, not through `partition`.
+        let b = split_null_by(values.len(), m, draws, 11, |in_current| {
+            let pick = |x: &[f64], keep: bool| -> Vec<f64> {
+                (0..x.len())
+                    .filter(|&i| in_current[i] == keep)
+                    .map(|i| x[i])
+                    .collect()
+            };
+            let current = in_current.iter().filter(|c| **c).count();
+            assert_eq!(current, m, "a split of {m}");
+            speed_weighted_change(
+                &pick(&values, false),
+                &pick(&speeds, false),
+                &pick(&values, true),
+                &pick(&speeds, true),
+            )
+        })
+        .expect("b");
+        assert_eq!(a, b, "m = {m}");
+    }
 }
