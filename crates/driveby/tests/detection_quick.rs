@@ -52,7 +52,10 @@ fn quick_study_writes_report_json_and_figures_reproducibly() {
     // The processor's own alarm ran on the study's crossings: a rate for the unchanged bridge
     // and for the headline change, with the design the quick plan ships.
     let alarm = &h["processor_alarm"];
-    assert_eq!(alarm["indicator"], "excitation_norm_speed_weighted", "{h}");
+    assert_eq!(
+        alarm["indicator"], "excitation_norm_sensitivity_weighted",
+        "{h}"
+    );
     assert_eq!(
         (
             alarm["baseline_crossings"].as_u64(),

@@ -2,12 +2,16 @@
 //! crossings form a baseline of the damping indicator (crate::damping) together with their
 //! speeds. Every later good crossing joins a sliding set of the last M, and the set is compared
 //! with the baseline at matched speed: each current crossing against the baseline read off at
-//! its own speed, averaged over the set with weights that trust a crossing as much as the
-//! baseline's own scatter near its speed allows (driveby_dsp::normalise::speed_weighted_change;
-//! near a cancellation speed the indicator scatters several times more than elsewhere).
+//! its own speed. The falls are fitted, over the set, to the fall the moving-load prediction
+//! expects of each crossing for a damping rise of 2 % -> 3 % (crate::damping), each crossing
+//! weighted by the inverse of the baseline's own scatter near its speed: a matched filter
+//! (driveby_dsp::normalise::sensitivity_weighted_change). Near a cancellation speed the
+//! indicator scatters several times more than elsewhere and hardly feels damping, so such
+//! crossings count little.
 //!
-//! The statistic is "baseline minus current", so it is positive when the indicator fell (the
-//! bridge returned less energy near f1 than at the same speed before: damping rose). The alarm
+//! The statistic is "baseline minus current" in units of that expected fall, so it is positive
+//! when the indicator fell (the bridge returned less energy near f1 than at the same speed
+//! before: damping rose), and about 1 when it fell as much as 2 % -> 3 % damping would. The alarm
 //! threshold is calibrated on the bridge itself: the upper `false_alarm_rate` quantile of the
 //! same statistic over splits of the baseline into a pseudo-baseline and a pseudo-current set
 //! of the same size (driveby_dsp::normalise::split_null). No distribution is assumed;
@@ -15,7 +19,9 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use driveby_dsp::normalise::{speed_matched_baseline, speed_weighted_change, split_null};
+use driveby_dsp::normalise::{
+    partition, sensitivity_weighted_change, speed_matched_baseline, split_null_by,
+};
 use driveby_dsp::roc::threshold_at_far;
 use driveby_dsp::stats::summarize;
 use driveby_wire::config::{BaselineConfig, VehicleConfig};
@@ -40,8 +46,10 @@ pub struct ChangeStat {
     pub baseline_n: usize,
     /// Crossings in the sliding set (this one included).
     pub sliding_n: usize,
-    /// Baseline minus current at matched speed, mean over the sliding set (positive: the
-    /// indicator fell, damping rose).
+    /// This crossing's expected fall for the reference damping rise (crate::damping).
+    pub expected_fall: f64,
+    /// Baseline minus current at matched speed, fitted over the sliding set in units of the
+    /// expected fall (positive: the indicator fell, damping rose; 1: as much as 2 % -> 3 %).
     pub statistic: f64,
     /// Alarm level of `statistic` for a set of `sliding_n` crossings.
     pub threshold: f64,
@@ -62,9 +70,11 @@ pub struct BaselineSnapshot {
     /// The baseline crossings (fewer than N while it is being built).
     pub values: Vec<f64>,
     pub speeds_mps: Vec<f64>,
+    pub expected_falls: Vec<f64>,
     /// The sliding set.
     pub recent: Vec<f64>,
     pub recent_speeds_mps: Vec<f64>,
+    pub recent_expected_falls: Vec<f64>,
 }
 
 impl BaselineSnapshot {
@@ -98,11 +108,15 @@ pub enum RestoreError {
     },
 }
 
+/// One usable crossing: indicator, speed, expected fall.
+type Usable = (f64, f64, f64);
+
 #[derive(Debug, Clone, Default)]
 struct BridgeBaseline {
     values: Vec<f64>,
     speeds: Vec<f64>,
-    recent: VecDeque<(f64, f64)>,
+    falls: Vec<f64>,
+    recent: VecDeque<Usable>,
     /// Alarm threshold per sliding-set size, computed when first needed.
     thresholds: HashMap<usize, f64>,
 }
@@ -144,9 +158,15 @@ impl Baselines {
         }
         for (what, found, expected) in [
             ("speeds_mps", s.speeds_mps.len(), s.values.len()),
+            ("expected_falls", s.expected_falls.len(), s.values.len()),
             (
                 "recent_speeds_mps",
                 s.recent_speeds_mps.len(),
+                s.recent.len(),
+            ),
+            (
+                "recent_expected_falls",
+                s.recent_expected_falls.len(),
                 s.recent.len(),
             ),
         ] {
@@ -164,11 +184,13 @@ impl Baselines {
             BridgeBaseline {
                 values: s.values.clone(),
                 speeds: s.speeds_mps.clone(),
+                falls: s.expected_falls.clone(),
                 recent: s
                     .recent
                     .iter()
-                    .copied()
-                    .zip(s.recent_speeds_mps.iter().copied())
+                    .zip(&s.recent_speeds_mps)
+                    .zip(&s.recent_expected_falls)
+                    .map(|((&v, &sp), &f)| (v, sp, f))
                     .collect(),
                 thresholds: HashMap::new(),
             },
@@ -184,47 +206,55 @@ impl Baselines {
             vehicle: self.vehicle.clone(),
             values: b.values.clone(),
             speeds_mps: b.speeds.clone(),
+            expected_falls: b.falls.clone(),
             recent: b.recent.iter().map(|r| r.0).collect(),
             recent_speeds_mps: b.recent.iter().map(|r| r.1).collect(),
+            recent_expected_falls: b.recent.iter().map(|r| r.2).collect(),
         })
     }
 
-    /// The (indicator, speed) of a report that may enter a baseline or a comparison.
-    pub fn usable(&self, report: &CrossingReport) -> Option<(f64, f64)> {
+    /// The (indicator, speed, expected fall) of a report that may enter a baseline or a
+    /// comparison.
+    pub fn usable(&self, report: &CrossingReport) -> Option<Usable> {
         let d = report.damping?;
         (report.complete
             && report.quality.is_good()
             && d.kind == self.indicator
             && d.value.is_finite()
+            && d.expected_fall.is_finite()
             && report.speed_mps.is_finite()
             && report.speed_mps > 0.0)
-            .then_some((d.value, report.speed_mps))
+            .then_some((d.value, report.speed_mps, d.expected_fall))
     }
 
     /// Adds a crossing: into the baseline while it is being built (`None`), else compared.
     pub fn update(&mut self, report: &CrossingReport) -> Option<ChangeStat> {
-        let (value, speed) = self.usable(report)?;
+        let (value, speed, fall) = self.usable(report)?;
         let cfg = self.cfg;
         let b = self.bridges.entry(report.bridge_id.clone()).or_default();
         if b.values.len() < cfg.crossings {
             b.values.push(value);
             b.speeds.push(speed);
+            b.falls.push(fall);
             b.thresholds.clear();
             return None;
         }
-        b.recent.push_back((value, speed));
+        b.recent.push_back((value, speed, fall));
         while b.recent.len() > cfg.sliding {
             b.recent.pop_front();
         }
-        let (cur_v, cur_s): (Vec<f64>, Vec<f64>) = b.recent.iter().copied().unzip();
+        let cur_v: Vec<f64> = b.recent.iter().map(|r| r.0).collect();
+        let cur_s: Vec<f64> = b.recent.iter().map(|r| r.1).collect();
+        let cur_f: Vec<f64> = b.recent.iter().map(|r| r.2).collect();
         let m = cur_v.len();
-        let statistic = change_statistic(&b.values, &b.speeds, &cur_v, &cur_s)?;
+        let statistic = change_statistic(&b.values, &b.speeds, &cur_v, &cur_s, &cur_f)?;
         let expected = speed_matched_baseline(&b.values, &b.speeds).ok()?(speed);
         let threshold = match b.thresholds.get(&m) {
             Some(&t) => t,
             None => {
                 let far = cfg.false_alarm_rate;
-                let t = alarm_threshold(&report.bridge_id, &b.values, &b.speeds, m, far)?;
+                let base = [&b.values[..], &b.speeds[..], &b.falls[..]];
+                let t = alarm_threshold(&report.bridge_id, base, m, far)?;
                 b.thresholds.insert(m, t);
                 t
             }
@@ -234,6 +264,7 @@ impl Baselines {
             value,
             expected,
             speed_mps: speed,
+            expected_fall: fall,
             baseline_n: b.values.len(),
             sliding_n: m,
             statistic,
@@ -244,42 +275,48 @@ impl Baselines {
 }
 
 /// The change statistic of a current set against a baseline (indicator values and speeds):
-/// baseline minus current at matched speed, averaged over the current set with weights that
-/// follow the baseline's own scatter at each crossing's speed (speed_weighted_change).
+/// baseline minus current at matched speed, fitted over the current set to each crossing's
+/// expected fall, with weights that follow the baseline's own scatter at each crossing's speed
+/// (sensitivity_weighted_change). In units of the expected fall.
 pub fn change_statistic(
     base_values: &[f64],
     base_speeds: &[f64],
     current_values: &[f64],
     current_speeds: &[f64],
+    current_falls: &[f64],
 ) -> Option<f64> {
-    speed_weighted_change(base_values, base_speeds, current_values, current_speeds)
-        .ok()
-        .map(|c| -c)
+    sensitivity_weighted_change(
+        base_values,
+        base_speeds,
+        current_values,
+        current_speeds,
+        current_falls,
+    )
+    .ok()
+    .map(|c| -c)
 }
 
 /// The alarm threshold of [`change_statistic`] for `m` current crossings: its upper
-/// `false_alarm_rate` quantile over splits of the baseline into `m` pseudo-current crossings
-/// and the rest, the splits fixed by `bridge_id`.
+/// `false_alarm_rate` quantile over splits of the baseline (`[values, speeds, expected falls]`)
+/// into `m` pseudo-current crossings and the rest, the splits fixed by `bridge_id`.
 pub fn alarm_threshold(
     bridge_id: &str,
-    base_values: &[f64],
-    base_speeds: &[f64],
+    base: [&[f64]; 3],
     m: usize,
     false_alarm_rate: f64,
 ) -> Option<f64> {
     let seed = fnv1a(bridge_id.as_bytes()) ^ m as u64;
-    let null: Vec<f64> = split_null(
-        base_values,
-        base_speeds,
-        m,
-        NULL_DRAWS,
-        seed,
-        speed_weighted_change,
-    )
-    .ok()?
-    .into_iter()
-    .map(|c| -c)
-    .collect();
+    let [values, speeds, falls] = base;
+    if speeds.len() != values.len() || falls.len() != values.len() {
+        return None;
+    }
+    let null = split_null_by(values.len(), m, NULL_DRAWS, seed, |in_current| {
+        let (base_v, cur_v) = partition(values, in_current);
+        let (base_s, cur_s) = partition(speeds, in_current);
+        let (_, cur_f) = partition(falls, in_current);
+        sensitivity_weighted_change(&base_v, &base_s, &cur_v, &cur_s, &cur_f).map(|c| -c)
+    })
+    .ok()?;
     threshold_at_far(&null, false_alarm_rate).ok()
 }
 

@@ -19,6 +19,10 @@ use crate::error::{ProcessError, Result};
 /// Damping ratio the prediction assumes (a design value, not the state being watched).
 pub const ASSUMED_DAMPING: f64 = 0.02;
 
+/// The damping rise each crossing's expected fall is predicted for (2 % -> 3 %): the unit of
+/// the change statistic (crate::baseline).
+pub const REFERENCE_RISE: f64 = 0.01;
+
 /// Fewest samples of the rear sensor on the deck that make a spectrum worth reading.
 const MIN_DECK_SAMPLES: usize = 64;
 
@@ -66,6 +70,16 @@ pub struct DampingIndicator {
     pub predicted_peak_psd: Option<f64>,
     /// Samples of the indicator's window.
     pub samples: usize,
+    /// How far the indicator falls at this speed if damping rises by [`REFERENCE_RISE`], by the
+    /// same moving-load prediction: ln(predicted peak at the assumed damping / at the raised
+    /// one). Near a cancellation speed it is close to 0 (the peak hardly feels damping there);
+    /// 1 for the paper's peak, which has no model.
+    #[serde(default = "unit_fall")]
+    pub expected_fall: f64,
+}
+
+fn unit_fall() -> f64 {
+    1.0
 }
 
 /// The aligned difference of one crossing as [`crate::analysis`] made it.
@@ -131,11 +145,20 @@ pub fn excitation_norm(
         loads_n: vehicle.loads_n(),
     };
     let [front_m, rear_m] = vehicle.sensor_offsets_m();
-    let predicted = predicted_difference(&mode, &loads, speed_mps, fs_hz, front_m, rear_m)?;
-    let predicted = find_peak(&engine.periodogram(&predicted, fs_hz, &paper)?, band)?.bin_psd;
-    if !(measured > 0.0 && predicted > 0.0) {
+    let mut predicted_peak = |damping_ratio: f64| -> Result<f64> {
+        let mode = ModeOne {
+            damping_ratio,
+            ..mode
+        };
+        let d = predicted_difference(&mode, &loads, speed_mps, fs_hz, front_m, rear_m)?;
+        Ok(find_peak(&engine.periodogram(&d, fs_hz, &paper)?, band)?.bin_psd)
+    };
+    let predicted = predicted_peak(ASSUMED_DAMPING)?;
+    let raised = predicted_peak(ASSUMED_DAMPING + REFERENCE_RISE)?;
+    if !(measured > 0.0 && predicted > 0.0 && raised > 0.0) {
         return Err(ProcessError::Window(format!(
-            "no power at the peak (measured {measured:e}, predicted {predicted:e})"
+            "no power at the peak (measured {measured:e}, predicted {predicted:e}, at raised \
+             damping {raised:e})"
         )));
     }
     Ok(DampingIndicator {
@@ -144,6 +167,7 @@ pub fn excitation_norm(
         peak_psd: measured,
         predicted_peak_psd: Some(predicted),
         samples: on_deck.len(),
+        expected_fall: (predicted / raised).ln(),
     })
 }
 
@@ -155,5 +179,6 @@ pub fn paper_peak(peak_psd: f64, samples: usize) -> Option<DampingIndicator> {
         peak_psd,
         predicted_peak_psd: None,
         samples,
+        expected_fall: 1.0,
     })
 }

@@ -2,6 +2,8 @@
 //! peak by the moving-load prediction removes most of the speed effect; a damping step at
 //! varying speeds raises an alarm only after the step; a restored baseline judges the next
 //! crossing exactly as the running one; and without the vehicle's axles the paper's peak is used.
+//! The expected fall each crossing carries (the moving-load prediction at 2 % and 3 % damping)
+//! is checked against the simulator's own crossings at 2 % and 3 %.
 
 mod support;
 
@@ -79,6 +81,51 @@ fn excitation_norm_removes_most_of_the_speed_effect() {
         "normalised spread {} against raw {}",
         spread(&norm),
         spread(&ln_peak)
+    );
+}
+
+#[test]
+fn expected_fall_follows_the_simulated_fall_from_2_to_3_percent_damping() {
+    let trailer = TrailerConfig::default();
+    let cfg = ProcessConfig::default();
+    let speeds = [18.0, 19.0, 20.0, 21.0, 22.0];
+    let at = |damping_percent: f64| -> Vec<(f64, f64)> {
+        let mut p = Processor::new(&[demo_bridge()], &trailer, &cfg);
+        let runs: Vec<Run> = speeds
+            .iter()
+            .map(|&speed_mps| Run {
+                speed_mps,
+                damping_percent,
+                ..Run::default()
+            })
+            .collect();
+        reports(&mut p, &trailer, &runs)
+            .iter()
+            .map(|r| {
+                let d = r.damping.expect("damping indicator");
+                (d.value, d.expected_fall)
+            })
+            .collect()
+    };
+    let (two, three) = (at(2.0), at(3.0));
+    let simulated: Vec<f64> = two.iter().zip(&three).map(|(a, b)| a.0 - b.0).collect();
+    let expected: Vec<f64> = two.iter().map(|a| a.1).collect();
+    eprintln!("speeds {speeds:?}\nsimulated fall {simulated:.3?}\nexpected fall {expected:.3?}");
+    // The prediction's falls at 2 % and 3 % runs are the same numbers (they depend on speed
+    // only), and the simulator's falls follow them speed by speed, the sign flip near the
+    // 18 m/s cancellation speed included (seen: within 0.07), and on average within a quarter.
+    for (a, b) in two.iter().zip(&three) {
+        assert_eq!(a.1, b.1);
+    }
+    for (s, e) in simulated.iter().zip(&expected) {
+        assert!((s - e).abs() < 0.1, "simulated {s} against expected {e}");
+    }
+    assert!(expected[0] < 0.0 && expected[4] > 0.2, "{expected:?}");
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let (ms, me) = (mean(&simulated), mean(&expected));
+    assert!(
+        (ms - me).abs() < 0.25 * me.abs(),
+        "mean simulated fall {ms} against expected {me}"
     );
 }
 

@@ -105,6 +105,10 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         Err(e) => bail!("{e:#}; see {}", args.out.join("process.log").display()),
     };
     print_table(&rows);
+    println!(
+        "change, threshold: the indicator's fall against the baseline at the same speed, in \
+         units of the fall 2 % -> 3 % damping would cause"
+    );
     println!();
     let plots = args.out.join("report");
     let store = Store::open(&db).with_context(|| format!("opening {}", db.display()))?;
@@ -213,12 +217,14 @@ fn terminate(child: &mut Child) -> Option<std::process::ExitStatus> {
     child.wait().ok()
 }
 
+/// The crossings as a table. The change and its threshold are in units of the fall that a
+/// damping rise from 2 % to 3 % is expected to cause (see driveby_process::baseline).
 fn print_table(rows: &[HistoryRow]) {
     println!();
     println!(
         " #  true damping  speed    peak f    peak PSD      indicator   change  threshold  alarm"
     );
-    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]     [ln]       [ln]     [ln]");
+    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]     [ln]     [fall]   [fall]");
     for (i, r) in rows.iter().enumerate() {
         let truth = ROUTE_DAMPING_PERCENT.get(i).copied().unwrap_or(f64::NAN);
         let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));

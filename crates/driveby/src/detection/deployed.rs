@@ -28,9 +28,13 @@ pub struct DeployedRow {
     pub alarms: Proportion,
 }
 
-/// The indicator the processor compares, and the crossing's speed.
-fn point(f: &Features) -> (f64, f64) {
-    ((f.peak_psd / f.predicted_peak_psd).ln(), f.speed_mps)
+/// The indicator the processor compares, the crossing's speed and its expected fall.
+fn point(f: &Features) -> [f64; 3] {
+    [
+        (f.peak_psd / f.predicted_peak_psd).ln(),
+        f.speed_mps,
+        f.predicted_fall,
+    ]
 }
 
 /// `n` distinct crossings of `pool` not among `taken` (a partial shuffle of the free ones).
@@ -44,8 +48,10 @@ fn distinct(pool: &[Features], taken: &[usize], n: usize, rng: &mut Rng) -> Vec<
     free
 }
 
-fn split(pool: &[Features], idx: &[usize]) -> (Vec<f64>, Vec<f64>) {
-    idx.iter().map(|&i| point(&pool[i])).unzip()
+/// Values, speeds and expected falls of the crossings `idx` of `pool`.
+fn split(pool: &[Features], idx: &[usize]) -> [Vec<f64>; 3] {
+    let points: Vec<[f64; 3]> = idx.iter().map(|&i| point(&pool[i])).collect();
+    [0, 1, 2].map(|k| points.iter().map(|p| p[k]).collect())
 }
 
 /// Runs the processor's alarm `plan.trials` times on one case's pools, for every design.
@@ -98,15 +104,15 @@ fn run_design(
             let key = [case_index as u64, design, t as u64];
             let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &key);
             let base = distinct(base_pool, &[], nb, &mut rng);
-            let (bv, bs) = split(base_pool, &base);
-            let threshold =
-                alarm_threshold(case_id, &bv, &bs, m, shipped_far).context("alarm threshold")?;
+            let [bv, bs, bf] = split(base_pool, &base);
+            let threshold = alarm_threshold(case_id, [&bv, &bs, &bf], m, shipped_far)
+                .context("alarm threshold")?;
             (0..STATES.len())
                 .map(|s| {
                     let taken: &[usize] = if s == 0 { &base } else { &[] };
                     let cur = distinct(&pool.states[s], taken, m, &mut rng);
-                    let (cv, cs) = split(&pool.states[s], &cur);
-                    let stat = change_statistic(&bv, &bs, &cv, &cs).context("statistic")?;
+                    let [cv, cs, cf] = split(&pool.states[s], &cur);
+                    let stat = change_statistic(&bv, &bs, &cv, &cs, &cf).context("statistic")?;
                     Ok(stat > threshold)
                 })
                 .collect()

@@ -19,6 +19,8 @@ use driveby_dsp::psd::{
 };
 use driveby_vbi::Crossing;
 
+use super::cases::{HEADLINE_STATE, STATES};
+
 /// Bin spacing of the fine grid at most this, Hz.
 pub const FINE_DF_HZ: f64 = 0.125;
 /// The peak band: the intact first frequency plus or minus this fraction.
@@ -119,6 +121,10 @@ pub struct Features {
     pub contact_peak_psd: f64,
     /// The paper's peak of the moving-load prediction at this speed (excitation::).
     pub predicted_peak_psd: f64,
+    /// ln(predicted peak at the baseline's damping / at the headline state's): how far the
+    /// headline change lowers the excitation-normalised indicator at this speed, by the model
+    /// (the processor's `expected_fall`).
+    pub predicted_fall: f64,
     /// Band power of the moving-load prediction, (m/s^2)^2 (arbitrary scale).
     pub predicted_band_power: f64,
     /// The same with the crossing's true (drifted) axle loads: an oracle showing what knowing
@@ -261,6 +267,27 @@ pub fn extract(
         .context("predicted peak")?
         .bin_psd;
     let predicted_band_power = band_power(&ppaper, setup.band).context("predicted band power")?;
+    let changed_mode = ModeOne {
+        damping_ratio: STATES[HEADLINE_STATE].damping_percent / 100.0,
+        ..setup.mode
+    };
+    let changed = predicted_difference(
+        &changed_mode,
+        &setup.loads,
+        speed_mps,
+        fs,
+        offsets[i_f] - offsets[0],
+        offsets[i_r] - offsets[0],
+    )
+    .context("predicted excitation at the changed damping")?;
+    let changed_peak_psd = find_peak(
+        &engine
+            .periodogram(&changed, fs, &PeriodogramOptions::paper())
+            .context("changed-damping periodogram")?,
+        setup.band,
+    )
+    .context("changed-damping peak")?
+    .bin_psd;
     let oracle = predicted_difference(
         &setup.mode,
         true_loads,
@@ -303,6 +330,7 @@ pub fn extract(
         single_band_power,
         contact_peak_psd: contact_peak.bin_psd,
         predicted_peak_psd,
+        predicted_fall: (predicted_peak_psd / changed_peak_psd).ln(),
         predicted_band_power,
         predicted_band_power_true_load,
         fitted_damping,

@@ -11,7 +11,8 @@ use driveby_dsp::indicators::find_peak;
 use driveby_dsp::indicators::half_power_damping;
 use driveby_dsp::modal_fit::{FitOptions, fit_mode};
 use driveby_dsp::normalise::{
-    spacing_gain, speed_compensated_change, speed_matched_change, speed_weighted_change,
+    sensitivity_weighted_change, spacing_gain, speed_compensated_change, speed_matched_change,
+    speed_weighted_change,
 };
 use driveby_dsp::psd::Spectrum;
 use serde::Serialize;
@@ -32,6 +33,7 @@ pub enum Indicator {
     ExcitationNormPeakPsd,
     ExcitationNormSpeedMatched,
     ExcitationNormSpeedWeighted,
+    ExcitationNormSensitivityWeighted,
     ExcitationNormBandPower,
     ExcitationNormBandPowerMedian,
     ExcitationNormKnownLoad,
@@ -63,7 +65,7 @@ pub enum Target {
 }
 
 impl Indicator {
-    pub const ALL: [Self; 28] = [
+    pub const ALL: [Self; 29] = [
         Self::PaperPeakPsd,
         Self::LogPeakPsd,
         Self::SpeedCompPeakPsd,
@@ -72,6 +74,7 @@ impl Indicator {
         Self::ExcitationNormPeakPsd,
         Self::ExcitationNormSpeedMatched,
         Self::ExcitationNormSpeedWeighted,
+        Self::ExcitationNormSensitivityWeighted,
         Self::ExcitationNormBandPower,
         Self::ExcitationNormBandPowerMedian,
         Self::ExcitationNormKnownLoad,
@@ -104,6 +107,7 @@ impl Indicator {
             Self::ExcitationNormPeakPsd => "excitation_norm_peak_psd",
             Self::ExcitationNormSpeedMatched => "excitation_norm_speed_matched",
             Self::ExcitationNormSpeedWeighted => "excitation_norm_speed_weighted",
+            Self::ExcitationNormSensitivityWeighted => "excitation_norm_sensitivity_weighted",
             Self::ExcitationNormBandPower => "excitation_norm_band_power",
             Self::ExcitationNormBandPowerMedian => "excitation_norm_band_power_median",
             Self::ExcitationNormKnownLoad => "oracle_known_load_band_power",
@@ -169,6 +173,9 @@ impl Indicator {
             }
             Self::ExcitationNormSpeedWeighted => {
                 "as excitation_norm_speed_matched, the residuals weighted by the inverse of the baseline's own scatter near each crossing's speed (normalise::speed_weighted_change); statistic -weighted mean residual"
+            }
+            Self::ExcitationNormSensitivityWeighted => {
+                "as excitation_norm_speed_weighted, each residual also weighted by how much the moving-load prediction says 2 % -> 3 % damping moves the indicator at that crossing's speed (normalise::sensitivity_weighted_change, the matched filter); statistic the fitted amplitude of that change"
             }
             Self::ExcitationNormBandPower => {
                 "ln(band power near f1 / predicted band power); mean difference"
@@ -355,6 +362,15 @@ pub fn statistics(base: &[&Features], cur: &[&Features], setup: &Setup) -> Vec<f
                 let (cv, cs): (Vec<f64>, Vec<f64>) =
                     cur.iter().map(|x| (f(x), x.speed_mps)).unzip();
                 speed_weighted_change(&bv, &bs, &cv, &cs).map_or(f64::NAN, |c| -c)
+            }
+            Indicator::ExcitationNormSensitivityWeighted => {
+                let f = |x: &Features| (x.peak_psd / x.predicted_peak_psd).ln();
+                let (bv, bs): (Vec<f64>, Vec<f64>) =
+                    base.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                let (cv, cs): (Vec<f64>, Vec<f64>) =
+                    cur.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                let falls: Vec<f64> = cur.iter().map(|x| x.predicted_fall).collect();
+                sensitivity_weighted_change(&bv, &bs, &cv, &cs, &falls).map_or(f64::NAN, |c| -c)
             }
             Indicator::ExcitationNormBandPower => mean_diff(base, cur, |x| {
                 (x.diff_band_power / x.predicted_band_power).ln()

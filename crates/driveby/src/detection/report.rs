@@ -349,7 +349,7 @@ impl Study {
                         .map(|r| sig4(r.alarms.rate))
                 };
                 ProcessorAlarm {
-                    indicator: Indicator::ExcitationNormSpeedWeighted.name(),
+                    indicator: Indicator::ExcitationNormSensitivityWeighted.name(),
                     baseline_crossings: nb,
                     sliding: m,
                     false_alarm_rate: rate(STATES[0].id),

@@ -77,7 +77,10 @@ pub fn advice(study: &Study, plan: &Plan) -> String {
         "Change statistic over a baseline set B and a current set C: `median(B) - median(C)` \
          for a `*_median` winner, `mean(B) - mean(C)` otherwise (for `*_speed_matched`: \
          `-driveby_dsp::normalise::speed_matched_change(B_values, B_speeds, C_values, \
-         C_speeds)`; for `*_speed_weighted`: the same with `speed_weighted_change`). Alarm when \
+         C_speeds)`; for `*_speed_weighted`: the same with `speed_weighted_change`; for \
+         `*_sensitivity_weighted`: `-sensitivity_weighted_change(B_values, B_speeds, C_values, \
+         C_speeds, C_falls)`, each crossing's fall `ln(predicted / predicted at damping + 1 %)` \
+         from the same prediction, and `split_null_by` for its splits). Alarm when \
          it exceeds the upper 5 % of the same statistic over random splits of the bridge's own \
          baseline into a pseudo-baseline and a pseudo-current set of C's size \
          (`driveby_dsp::normalise::split_null` with the same change function, then \

@@ -131,6 +131,18 @@ pub fn notes(study: &Study, plan: &Plan) -> String {
     );
     let _ = writeln!(
         s,
+        "- **Weighting also by the predicted sensitivity** \
+         (`excitation_norm_sensitivity_weighted`, `normalise::sensitivity_weighted_change`) is \
+         the matched filter: the same moving-load prediction, run at 2 % and at 3 % damping, \
+         says how far each crossing's indicator should fall at its speed, and the current \
+         residuals are fitted to those falls with the scatter weights. Near a cancellation \
+         speed the predicted peak hardly feels damping (on the 15 m span it even rises a little \
+         below about 18.5 m/s), so those crossings count for little however quiet they are. The \
+         mean predicted fall agrees with the simulated crossings' (section \"Where the scatter \
+         comes from\")."
+    );
+    let _ = writeln!(
+        s,
         "- **Contact-point conversion did not help.** The reconstruction itself is right (tests \
          `crates/driveby/tests/detection_contact.rs`, `crates/dsp/tests/contact_excitation.rs`), \
          but it is one linear filter applied to both axles: at each frequency it scales the \

@@ -423,16 +423,17 @@ fn error_budget(out: &mut String, study: &Study, plan: &Plan) {
         "The change to detect: {} % -> {} % damping moves the simulated crossings' mean \
          indicator by {measured:+.3}; the moving-load prediction alone says {lo:+.3} to \
          {hi:+.3} over {:.0}-{:.0} m/s. Weighting each crossing by its own predicted \
-         sensitivity could shorten the crossings needed by at most a factor {:.3}{}",
+         sensitivity can shorten the crossings needed by up to a factor {:.3} over equal \
+         weights{}",
         sens.from_damping_percent,
         sens.to_damping_percent,
         plan.variation.speed_min_mps,
         plan.variation.speed_max_mps,
         sens.weighting_gain_bound,
         if sens.weighting_gain_bound < 1.1 {
-            ", so the processor does not weight by it."
+            "; that gain is small here."
         } else {
-            "."
+            "; the processor's statistic does weight by it (`excitation_norm_sensitivity_weighted`)."
         }
     );
 }

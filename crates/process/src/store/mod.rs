@@ -283,7 +283,7 @@ fn outcome_name(r: &CrossingReport) -> String {
 
 enum Job {
     Report(Box<CrossingReport>),
-    Baseline(BaselineSnapshot, u64),
+    Baseline(Box<BaselineSnapshot>, u64),
 }
 
 /// Counters of a [`StoreWriter`].
@@ -360,7 +360,7 @@ impl StoreWriter {
 
     /// Queues a baseline update.
     pub fn submit_baseline(&self, b: &BaselineSnapshot, t_ns: u64) -> bool {
-        self.send(Job::Baseline(b.clone(), t_ns))
+        self.send(Job::Baseline(Box::new(b.clone()), t_ns))
     }
 
     fn send(&self, job: Job) -> bool {
