@@ -121,5 +121,7 @@ fn budget_runs_repeat_the_study_crossings_and_damping_lowers_the_prediction() {
     let s = &budget.sensitivity;
     let mean = s.ln_change.iter().sum::<f64>() / s.ln_change.len() as f64;
     assert!(mean < 0.0, "damping up, predicted peak down: {s:?}");
-    assert!(s.weighting_gain_bound >= 1.0, "{s:?}");
+    // 1 + CV^2 is at least 1 by construction; what can go wrong is a mean of zero.
+    assert!(s.weighting_gain_bound.is_finite(), "{s:?}");
+    assert_eq!(s.ln_change.len(), s.speeds_mps.len());
 }

@@ -6,14 +6,14 @@
 //! weighting crossings by that sensitivity could add.
 
 use anyhow::{Context as _, Result};
-use driveby_dsp::excitation::{ModeOne, predicted_difference};
+use driveby_dsp::excitation::ModeOne;
 use driveby_dsp::indicators::find_peak;
 use driveby_dsp::normalise::leave_one_out_residuals;
-use driveby_dsp::psd::{PeriodogramOptions, PsdEngine};
+use driveby_dsp::psd::PsdEngine;
 use serde::Serialize;
 
 use super::cases::{Case, STATES, Variation};
-use super::features::{Features, Setup};
+use super::features::{Features, Setup, predicted_spectrum};
 use super::pool::simulate_states;
 
 /// One run of the budget: the nuisances it keeps, and the scatter they leave.
@@ -51,6 +51,11 @@ pub struct ErrorBudget {
     pub sensitivity: Sensitivity,
 }
 
+/// The run with the trailer's sensor-axle mismatch alone.
+pub const MISMATCH_RUN: &str = "sensor-axle mismatch";
+/// The run with the sensor noise alone.
+pub const NOISE_RUN: &str = "sensor noise";
+
 /// The budget's runs: a name and the nuisances (variation and axle mismatch) it keeps.
 fn runs(all: &Variation, mismatch_percent: f64) -> Vec<(&'static str, Variation, f64)> {
     let none = Variation {
@@ -65,14 +70,14 @@ fn runs(all: &Variation, mismatch_percent: f64) -> Vec<(&'static str, Variation,
     vec![
         ("none (speed only)", none, 0.0),
         (
-            "sensor noise",
+            NOISE_RUN,
             Variation {
                 noise_percent: all.noise_percent,
                 ..none
             },
             0.0,
         ),
-        ("sensor-axle mismatch", none, mismatch_percent),
+        (MISMATCH_RUN, none, mismatch_percent),
         (
             "truck payload",
             Variation {
@@ -164,16 +169,22 @@ fn sensitivity(setup: &Setup, var: &Variation) -> Result<Sensitivity> {
     );
     let offsets = &setup.loads.offsets_m;
     let [f, r] = setup.sensors;
-    let (front_m, rear_m) = (offsets[f] - offsets[0], offsets[r] - offsets[0]);
-    let fs_hz = setup.grid.fs_hz;
+    let sensor_offsets_m = [offsets[f] - offsets[0], offsets[r] - offsets[0]];
     let mut engine = PsdEngine::new();
     let mut ln_peak = |speed: f64, damping_percent: f64| -> Result<f64> {
         let mode = ModeOne {
             damping_ratio: damping_percent / 100.0,
             ..setup.mode
         };
-        let d = predicted_difference(&mode, &setup.loads, speed, fs_hz, front_m, rear_m)?;
-        let spec = engine.periodogram(&d, fs_hz, &PeriodogramOptions::paper())?;
+        let fs_hz = setup.grid.fs_hz;
+        let spec = predicted_spectrum(
+            &mode,
+            &setup.loads,
+            speed,
+            fs_hz,
+            sensor_offsets_m,
+            &mut engine,
+        )?;
         Ok(find_peak(&spec, setup.band)?.bin_psd.ln())
     };
     let speeds: Vec<f64> = (0..17)

@@ -178,6 +178,21 @@ fn difference(
     Ok(aligned.diff[lo..lo + window.len()].to_vec())
 }
 
+/// The paper's periodogram of the moving-load prediction at `speed_mps`, for the sensor axles
+/// `sensor_offsets_m` behind the first axle.
+pub fn predicted_spectrum(
+    mode: &ModeOne,
+    loads: &MovingLoads,
+    speed_mps: f64,
+    fs_hz: f64,
+    sensor_offsets_m: [f64; 2],
+    engine: &mut PsdEngine,
+) -> Result<Spectrum> {
+    let [front_m, rear_m] = sensor_offsets_m;
+    let d = predicted_difference(mode, loads, speed_mps, fs_hz, front_m, rear_m)?;
+    Ok(engine.periodogram(&d, fs_hz, &PeriodogramOptions::paper())?)
+}
+
 /// Reduces one crossing at constant `speed_mps`.
 pub fn extract(
     crossing: &Crossing,
@@ -251,18 +266,11 @@ pub fn extract(
         .periodogram(&cdiff, fs, &fine(Window::Rectangular))
         .context("fine contact periodogram")?;
 
-    let predicted = predicted_difference(
-        &setup.mode,
-        &setup.loads,
-        speed_mps,
-        fs,
-        offsets[i_f] - offsets[0],
-        offsets[i_r] - offsets[0],
-    )
-    .context("predicted excitation")?;
-    let ppaper = engine
-        .periodogram(&predicted, fs, &PeriodogramOptions::paper())
-        .context("predicted periodogram")?;
+    let sensor_offsets_m = [offsets[i_f] - offsets[0], offsets[i_r] - offsets[0]];
+    let mut predicted_spectrum = |mode: &ModeOne, loads: &MovingLoads| {
+        predicted_spectrum(mode, loads, speed_mps, fs, sensor_offsets_m, engine)
+    };
+    let ppaper = predicted_spectrum(&setup.mode, &setup.loads).context("predicted excitation")?;
     let predicted_peak_psd = find_peak(&ppaper, setup.band)
         .context("predicted peak")?
         .bin_psd;
@@ -271,35 +279,13 @@ pub fn extract(
         damping_ratio: STATES[HEADLINE_STATE].damping_percent / 100.0,
         ..setup.mode
     };
-    let changed = predicted_difference(
-        &changed_mode,
-        &setup.loads,
-        speed_mps,
-        fs,
-        offsets[i_f] - offsets[0],
-        offsets[i_r] - offsets[0],
-    )
-    .context("predicted excitation at the changed damping")?;
-    let changed_peak_psd = find_peak(
-        &engine
-            .periodogram(&changed, fs, &PeriodogramOptions::paper())
-            .context("changed-damping periodogram")?,
-        setup.band,
-    )
-    .context("changed-damping peak")?
-    .bin_psd;
-    let oracle = predicted_difference(
-        &setup.mode,
-        true_loads,
-        speed_mps,
-        fs,
-        offsets[i_f] - offsets[0],
-        offsets[i_r] - offsets[0],
-    )
-    .context("predicted excitation, true loads")?;
-    let opaper = engine
-        .periodogram(&oracle, fs, &PeriodogramOptions::paper())
-        .context("oracle periodogram")?;
+    let changed = predicted_spectrum(&changed_mode, &setup.loads)
+        .context("predicted excitation at the changed damping")?;
+    let changed_peak_psd = find_peak(&changed, setup.band)
+        .context("changed-damping peak")?
+        .bin_psd;
+    let opaper =
+        predicted_spectrum(&setup.mode, true_loads).context("predicted excitation, true loads")?;
     let predicted_band_power_true_load = band_power(&opaper, setup.band).context("band power")?;
     let xi_grid: Vec<f64> = (0..24).map(|k| 0.004 * 1.15f64.powi(k)).collect();
     let fitted_damping = fit_damping_to_prediction(
@@ -308,7 +294,7 @@ pub fn extract(
         &setup.loads,
         speed_mps,
         fs,
-        [offsets[i_f] - offsets[0], offsets[i_r] - offsets[0]],
+        sensor_offsets_m,
         (
             (1.0 - STORED_HALF_FRACTION) * setup.f1_hz,
             (1.0 + STORED_HALF_FRACTION) * setup.f1_hz,

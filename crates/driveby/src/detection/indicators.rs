@@ -19,6 +19,16 @@ use serde::Serialize;
 
 use super::features::{Features, Setup};
 
+/// The excitation-normalised indicator `ln(peak / predicted peak)` and the speed of each crossing.
+fn excitation_points(xs: &[&Features]) -> [Vec<f64>; 2] {
+    [
+        xs.iter()
+            .map(|x| (x.peak_psd / x.predicted_peak_psd).ln())
+            .collect(),
+        xs.iter().map(|x| x.speed_mps).collect(),
+    ]
+}
+
 /// Crossings a baseline needs before the speed line's slope is used.
 pub const MIN_FOR_SLOPE: usize = 5;
 
@@ -356,19 +366,11 @@ pub fn statistics(base: &[&Features], cur: &[&Features], setup: &Setup) -> Vec<f
                 speed_matched(base, cur, |x| (x.peak_psd / x.predicted_peak_psd).ln())
             }
             Indicator::ExcitationNormSpeedWeighted => {
-                let f = |x: &Features| (x.peak_psd / x.predicted_peak_psd).ln();
-                let (bv, bs): (Vec<f64>, Vec<f64>) =
-                    base.iter().map(|x| (f(x), x.speed_mps)).unzip();
-                let (cv, cs): (Vec<f64>, Vec<f64>) =
-                    cur.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                let ([bv, bs], [cv, cs]) = (excitation_points(base), excitation_points(cur));
                 speed_weighted_change(&bv, &bs, &cv, &cs).map_or(f64::NAN, |c| -c)
             }
             Indicator::ExcitationNormSensitivityWeighted => {
-                let f = |x: &Features| (x.peak_psd / x.predicted_peak_psd).ln();
-                let (bv, bs): (Vec<f64>, Vec<f64>) =
-                    base.iter().map(|x| (f(x), x.speed_mps)).unzip();
-                let (cv, cs): (Vec<f64>, Vec<f64>) =
-                    cur.iter().map(|x| (f(x), x.speed_mps)).unzip();
+                let ([bv, bs], [cv, cs]) = (excitation_points(base), excitation_points(cur));
                 let falls: Vec<f64> = cur.iter().map(|x| x.predicted_fall).collect();
                 sensitivity_weighted_change(&bv, &bs, &cv, &cs, &falls).map_or(f64::NAN, |c| -c)
             }

@@ -118,8 +118,8 @@ pub fn notes(study: &Study, plan: &Plan) -> String {
     let _ = writeln!(
         s,
         "- **Weighting by the baseline's scatter at each speed** \
-         (`excitation_norm_speed_weighted`, `normalise::speed_weighted_change`) is the largest \
-         single gain after the excitation normalisation. The normalised indicator is \
+         (`excitation_norm_speed_weighted`, `normalise::speed_weighted_change`) is the first \
+         gain after the excitation normalisation. The normalised indicator is \
          heteroscedastic: near a cancellation speed (about 18 m/s on the 15 m span) its \
          crossing-to-crossing scatter is several times that at 21-22 m/s, and there the peak \
          carries little of the damping anyway. Each current crossing's residual is weighted by \

@@ -395,7 +395,7 @@ fn error_budget(out: &mut String, study: &Study, plan: &Plan) {
         let floor = b.rows.first().map_or(f64::NAN, |r| r.residual_rms);
         let mismatch = singles
             .iter()
-            .find(|r| r.source == "sensor-axle mismatch")
+            .find(|r| r.source == super::budget::MISMATCH_RUN)
             .map_or(f64::NAN, |r| r.residual_rms);
         let _ = writeln!(
             out,
@@ -406,7 +406,7 @@ fn error_budget(out: &mut String, study: &Study, plan: &Plan) {
              {floor:.3}.",
             largest.source, largest.variance_share
         );
-        if largest.source == "sensor noise" {
+        if largest.source == super::budget::NOISE_RUN {
             let _ = writeln!(
                 out,
                 "- The noise is {} % of each channel's standard deviation, and the channels are \
