@@ -149,6 +149,10 @@ impl AcquireCore {
         self.counters.frames += 1;
         let frame = match rx.kind {
             RxKind::Data(f) => f,
+            RxKind::Remote { .. } => {
+                self.counters.remote_frames += 1;
+                return;
+            }
             RxKind::Error { class } => {
                 self.counters.error_frames += 1;
                 if class & CAN_ERR_BUSOFF != 0 {

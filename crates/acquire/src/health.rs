@@ -17,6 +17,8 @@ pub struct Counters {
     pub bad_lengths: u64,
     /// Frames the codec rejected for another reason (a value out of range).
     pub decode_errors: u64,
+    /// Remote transmission requests (carry no data).
+    pub remote_frames: u64,
     /// CAN error frames.
     pub error_frames: u64,
     /// Error frames reporting bus-off.
@@ -29,6 +31,28 @@ pub struct Counters {
     pub ipc_overruns: u64,
     /// Records the source could not parse.
     pub malformed: u64,
+}
+
+/// The recorder's counters: what reached the disk, and what retention removed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RecordCounters {
+    /// CAN frames handed to the recorder (`/can/frames` messages).
+    pub frames_written: u64,
+    /// Of those, frames in chunks that were written, flushed and fdatasync'd: a kill or a
+    /// power cut cannot lose them.
+    pub frames_durable: u64,
+    /// Messages of every topic handed to the recorder.
+    pub messages_written: u64,
+    /// Of those, messages on disk as `frames_durable`.
+    pub messages_durable: u64,
+    /// Recordings deleted by retention.
+    pub files_deleted: u64,
+    /// Bytes those files held.
+    pub bytes_freed: u64,
+    /// Bytes the recording folder holds, at the last retention sweep.
+    pub usage_bytes: u64,
+    /// Retention sweeps that failed (listing, free space or a delete).
+    pub retention_errors: u64,
 }
 
 /// What is known about one accelerometer node.

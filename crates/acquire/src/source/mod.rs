@@ -3,6 +3,7 @@
 //! [`SourceEvent`]s, so everything downstream is one code path.
 
 pub mod candump;
+mod candump_line;
 pub mod mcap_replay;
 pub mod sim;
 pub mod sim_route;
@@ -21,6 +22,13 @@ pub const CAN_ERR_BUSOFF: u32 = 0x0000_0040;
 pub enum RxKind {
     /// A data frame (classic or FD).
     Data(CanFrame),
+    /// A remote transmission request (no data; counted, never decoded).
+    Remote {
+        /// Identifier without flag bits.
+        id: u32,
+        /// 29-bit identifier.
+        extended: bool,
+    },
     /// A CAN error frame; `class` holds the SocketCAN error class bits of its id.
     Error {
         /// Error class bits (`CAN_ERR_*`).

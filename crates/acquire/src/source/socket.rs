@@ -18,7 +18,7 @@ const EAFNOSUPPORT: i32 = 97;
 /// How long a read waits before reporting [`SourceEvent::Idle`].
 const READ_TIMEOUT: Duration = Duration::from_millis(100);
 
-/// Turns a socketcan frame into ours; remote frames carry no data and are reported as such.
+/// Turns a socketcan frame into ours.
 pub fn rx_kind(frame: &CanAnyFrame) -> Result<RxKind, String> {
     let data = |id: u32, ext: bool, fd: bool, bytes: &[u8]| {
         CanFrame::new(id, ext, fd, bytes)
@@ -31,7 +31,10 @@ pub fn rx_kind(frame: &CanAnyFrame) -> Result<RxKind, String> {
         CanAnyFrame::Error(f) => Ok(RxKind::Error {
             class: f.id_word() & socketcan::id::ERR_MASK_ALL,
         }),
-        CanAnyFrame::Remote(f) => Err(format!("remote frame for id {:#x}", f.raw_id())),
+        CanAnyFrame::Remote(f) => Ok(RxKind::Remote {
+            id: f.raw_id(),
+            extended: f.is_extended(),
+        }),
     }
 }
 
