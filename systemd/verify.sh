@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Checks the unit files with `systemd-analyze verify` and prints each service's
-# `systemd-analyze security` exposure score. The units name the installed binary
-# (/usr/local/bin/driveby); here it is replaced by the one given (default: the release build).
+# Checks the unit files with `systemd-analyze verify`, that each service's `systemd-analyze
+# security` exposure stays at or below its ceiling (MAX_EXPOSURE below), and that every absolute
+# path the shipped configs use is created by tmpfiles or a unit and writable by the unit that uses
+# it (check_paths.py). The units name the installed binary (/usr/local/bin/driveby); here it is
+# replaced by the one given (default: the release build).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 bin="${1:-$here/../target/release/driveby}"
@@ -29,8 +31,25 @@ for unit in "$tmp"/*; do
         fi
     fi
 done
+# Exposure ceilings: the daemon keeps the host's network namespace for its CAN socket; the CAN
+# link unit runs as root with CAP_NET_ADMIN to configure the interface.
+declare -A MAX_EXPOSURE=(
+    [driveby-acquire.service]=1.5
+    [driveby-process.service]=1.0
+    [driveby-can@can0.service]=1.5
+)
 for unit in "$tmp"/*.service; do
-    score="$(systemd-analyze security --offline=true --no-pager "$unit" 2>/dev/null | tail -1)"
-    echo "security: $(basename "$unit"): ${score#→ }"
+    name="$(basename "$unit")"
+    line="$(systemd-analyze security --offline=true --no-pager "$unit" 2>/dev/null | tail -1)"
+    score="$(printf '%s\n' "$line" | sed -n 's/.*: \([0-9][0-9.]*\) .*/\1/p')"
+    max="${MAX_EXPOSURE[$name]:-}"
+    if [ -z "$score" ] || [ -z "$max" ]; then
+        echo "security: $name: no score or no ceiling (${line})"; status=1
+    elif python3 -c "import sys; sys.exit(0 if float('$score') <= float('$max') else 1)"; then
+        echo "security: $name: exposure $score <= $max ok"
+    else
+        echo "security: $name: exposure $score above its ceiling $max FAILED"; status=1
+    fi
 done
+if python3 "$here/check_paths.py" "$here" "$here/../firmware-config"; then :; else status=1; fi
 exit "$status"
