@@ -67,6 +67,8 @@ pub struct RunSummary {
     pub stopped: bool,
     /// Sink failures (logged, not fatal).
     pub sink_errors: u64,
+    /// What the recorder got onto the disk, and what retention removed.
+    pub record: crate::health::RecordCounters,
 }
 
 struct Loop<'a> {
@@ -168,6 +170,20 @@ impl Loop<'_> {
             silent_nodes = m.nodes.iter().filter(|n| n.silent).count(),
             "health"
         );
+        if let Some(r) = &self.sinks.recorder {
+            // Received above; durable here: only frames in fdatasync'd chunks.
+            let c = r.counters();
+            tracing::info!(
+                frames_recorded = c.frames_written,
+                frames_durable = c.frames_durable,
+                messages_durable = c.messages_durable,
+                files_deleted = c.files_deleted,
+                bytes_freed = c.bytes_freed,
+                usage_bytes = c.usage_bytes,
+                retention_errors = c.retention_errors,
+                "recorder health"
+            );
+        }
         for n in m.nodes.iter().filter(|n| n.silent) {
             tracing::warn!(node = n.node, axle = ?n.axle, "node is silent");
         }
@@ -279,7 +295,10 @@ pub fn run(
     lp.drain();
     lp.health();
     lp.summary.counters = *lp.core.counters();
-    if let Some(r) = lp.sinks.recorder.take() {
+    if let Some(mut r) = lp.sinks.recorder.take() {
+        let closed = r.close();
+        lp.summary.record = r.counters();
+        closed?;
         lp.summary.files = r.finish()?;
     }
     result.map(|()| lp.summary)

@@ -55,6 +55,28 @@ pub struct RecordCounters {
     pub retention_errors: u64,
 }
 
+/// The recorder's counters: what reached the disk, and what retention removed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RecordCounters {
+    /// CAN frames handed to the recorder (`/can/frames` messages).
+    pub frames_written: u64,
+    /// Of those, frames in chunks that were written, flushed and fdatasync'd: a kill or a
+    /// power cut cannot lose them.
+    pub frames_durable: u64,
+    /// Messages of every topic handed to the recorder.
+    pub messages_written: u64,
+    /// Of those, messages on disk as `frames_durable`.
+    pub messages_durable: u64,
+    /// Recordings deleted by retention.
+    pub files_deleted: u64,
+    /// Bytes those files held.
+    pub bytes_freed: u64,
+    /// Bytes the recording folder holds, at the last retention sweep.
+    pub usage_bytes: u64,
+    /// Retention sweeps that failed (listing, free space or a delete).
+    pub retention_errors: u64,
+}
+
 /// What is known about one accelerometer node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NodeStats {

@@ -5,6 +5,7 @@
 //! - [`core`]: frames in, calibrated and time-stamped batches, GNSS fixes and speed out.
 //! - [`health`]: counters and their published forms.
 //! - [`recorder`] and [`recover`]: MCAP recording with rotation, and repair of a cut-off file.
+//! - [`retention`]: deleting the oldest recordings to stay under a quota and above a free-space floor.
 //! - [`ipc`]: iceoryx2 publishers with paired event services.
 //! - [`daemon`] and [`service`]: the run loop and systemd integration.
 //!
@@ -39,6 +40,7 @@ pub mod health;
 pub mod ipc;
 pub mod recorder;
 pub mod recover;
+pub mod retention;
 pub mod service;
 pub mod source;
 mod utc;

@@ -1,6 +1,12 @@
 //! MCAP recorder: raw frames and decoded topics as `json` messages with `jsonschema` schemas,
-//! compressed chunks, rotation by size and age, and a periodic flush that closes the open chunk
-//! so that a recorder killed without warning leaves every earlier chunk readable.
+//! compressed chunks, rotation by size and age, and retention of old files.
+//!
+//! Durability: a new file's header, metadata, schemas and channels are written, fdatasync'd and
+//! its folder entry fsync'd before any message, so a file killed at any moment recovers to a
+//! valid recording. Chunks are assembled in memory and reach the file whole; a periodic flush
+//! closes the open chunk, writes it and fdatasyncs the file. A kill or a power cut therefore
+//! loses at most one flush interval, and [`RecordCounters::frames_durable`] counts only frames
+//! in synced chunks.
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -16,6 +22,8 @@ use mcap::records::{MessageHeader, Metadata};
 use serde::Serialize;
 
 use crate::error::RecordError;
+use crate::health::RecordCounters;
+use crate::retention::{self, Retention};
 use crate::utc::utc_stamp;
 
 /// Recorder settings in plain units (acquire.toml's `[record]` converts into this).
@@ -27,7 +35,7 @@ pub struct RecorderOptions {
     pub rotate_interval: Option<Duration>,
     /// Uncompressed chunk size, bytes.
     pub chunk_size_bytes: u64,
-    /// Close the open chunk and write it out at least this often.
+    /// Close the open chunk, write it out and fdatasync the file at least this often.
     pub flush_interval: Duration,
     /// Chunk compression.
     pub compression: Compression,
@@ -42,6 +50,16 @@ impl From<&RecordConfig> for RecorderOptions {
             chunk_size_bytes: c.chunk_size_kib.saturating_mul(1024),
             flush_interval: Duration::from_secs_f64(c.flush_interval_s),
             compression: c.compression,
+        }
+    }
+}
+
+impl From<&RecordConfig> for Retention {
+    fn from(c: &RecordConfig) -> Self {
+        let mib = |v: u64| (v > 0).then(|| v.saturating_mul(1 << 20));
+        Self {
+            quota_bytes: mib(c.quota_mib),
+            min_free_bytes: mib(c.min_free_mib),
         }
     }
 }
@@ -74,6 +92,11 @@ impl Seek for Counting {
 
 struct OpenFile {
     writer: mcap::Writer<Counting>,
+    /// The same open file, for fdatasync (the writer owns the buffered handle).
+    sync: File,
+    /// Frames and messages written since the last sync.
+    pending_frames: u64,
+    pending_messages: u64,
     path: PathBuf,
     channels: [Option<u16>; topics::ALL.len()],
     sequence: u32,
@@ -97,6 +120,8 @@ pub struct Recorder {
     files: Vec<PathBuf>,
     source: String,
     buf: Vec<u8>,
+    retention: Retention,
+    counters: RecordCounters,
 }
 
 impl Recorder {
@@ -129,6 +154,52 @@ impl Recorder {
             files: Vec::new(),
             source: source.to_owned(),
             buf: Vec::with_capacity(1024),
+            retention: Retention::default(),
+            counters: RecordCounters::default(),
+        }
+    }
+
+    /// Deletes the oldest recordings of the folder by `policy` (only for [`Recorder::in_dir`]),
+    /// before each new file and at each flush.
+    pub fn with_retention(mut self, policy: Retention) -> Self {
+        self.retention = policy;
+        self
+    }
+
+    /// What reached the disk so far, and what retention removed.
+    pub fn counters(&self) -> RecordCounters {
+        self.counters
+    }
+
+    /// Applies the retention policy now. A failure is counted and logged, never fatal: the
+    /// stream matters more than old files.
+    pub fn apply_retention(&mut self) {
+        let Target::Dir { dir, prefix } = &self.target else {
+            return;
+        };
+        if self.retention.is_off() {
+            return;
+        }
+        let open = self.open.as_ref().map(|f| f.path.as_path());
+        match retention::sweep(
+            dir,
+            prefix,
+            open,
+            &self.retention,
+            &mut retention::free_bytes,
+        ) {
+            Ok(s) => {
+                self.counters.files_deleted += s.deleted.len() as u64;
+                self.counters.bytes_freed += s.freed_bytes;
+                self.counters.usage_bytes = s.usage_bytes;
+            }
+            Err(e) => {
+                self.counters.retention_errors += 1;
+                if self.counters.retention_errors.is_power_of_two() {
+                    tracing::error!(error = %e, total = self.counters.retention_errors,
+                        "retention sweep failed");
+                }
+            }
         }
     }
 
@@ -138,6 +209,7 @@ impl Recorder {
     }
 
     fn open_next(&mut self) -> Result<&mut OpenFile, RecordError> {
+        self.apply_retention();
         let path = match &self.target {
             Target::File(p) => p.clone(),
             Target::Dir { dir, prefix } => {
@@ -150,6 +222,7 @@ impl Recorder {
             source,
         };
         let file = File::create(&path).map_err(create_err)?;
+        let sync = file.try_clone().map_err(create_err)?;
         let size = Rc::new(Cell::new(0));
         let sink = Counting {
             inner: BufWriter::with_capacity(256 * 1024, file),
@@ -168,6 +241,9 @@ impl Recorder {
         let mut writer = mcap::WriteOptions::new()
             .compression(compression)
             .chunk_size(Some(self.opts.chunk_size_bytes))
+            // Chunks are built in memory and written whole: the file only ever grows by
+            // complete records, so a kill cuts it between (or inside the last of) them.
+            .disable_seeking(true)
             .profile("driveby")
             .create(sink)
             .map_err(write_err)?;
@@ -182,13 +258,25 @@ impl Recorder {
                 metadata,
             })
             .map_err(write_err)?;
+        let mut channels = [None; topics::ALL.len()];
+        for (slot, topic) in topics::ALL.iter().enumerate() {
+            channels[slot] = Some(add_channel(&mut writer, topic).map_err(write_err)?);
+        }
+        // Header, metadata, schemas and channels on disk, and the file in its folder, before
+        // the first message: an early kill leaves a valid, empty recording.
+        writer.flush().map_err(write_err)?;
+        sync.sync_data().map_err(|e| write_err(e.into()))?;
+        sync_dir(&path).map_err(|e| write_err(e.into()))?;
         tracing::info!(path = %path.display(), "recording to a new file");
         self.files.push(path.clone());
         let now = Instant::now();
         Ok(self.open.insert(OpenFile {
             writer,
+            sync,
+            pending_frames: 0,
+            pending_messages: 0,
             path,
-            channels: [None; topics::ALL.len()],
+            channels,
             sequence: 0,
             size,
             opened: now,
@@ -246,14 +334,7 @@ impl Recorder {
         let channel_id = match f.channels[slot] {
             Some(id) => id,
             None => {
-                let schema = f
-                    .writer
-                    .add_schema(topic.schema_name, SCHEMA_ENCODING, topic.schema.as_bytes())
-                    .map_err(write_err)?;
-                let id = f
-                    .writer
-                    .add_channel(schema, topic.name, MESSAGE_ENCODING, &BTreeMap::new())
-                    .map_err(write_err)?;
+                let id = add_channel(&mut f.writer, &topic).map_err(write_err)?;
                 f.channels[slot] = Some(id);
                 id
             }
@@ -267,7 +348,13 @@ impl Recorder {
         };
         f.writer
             .write_to_known_channel(&header, json)
-            .map_err(write_err)
+            .map_err(write_err)?;
+        let frame = u64::from(topic.name == topics::CAN_FRAMES.name);
+        f.pending_messages += 1;
+        f.pending_frames += frame;
+        self.counters.messages_written += 1;
+        self.counters.frames_written += frame;
+        Ok(())
     }
 
     /// Periodic work: flush the open chunk when due, rotate by age. Call often.
@@ -275,15 +362,32 @@ impl Recorder {
         if self.due_rotation() {
             return self.close();
         }
-        if let Some(f) = &mut self.open
-            && f.last_flush.elapsed() >= self.opts.flush_interval
+        if self
+            .open
+            .as_ref()
+            .is_some_and(|f| f.last_flush.elapsed() >= self.opts.flush_interval)
         {
-            f.last_flush = Instant::now();
-            let path = f.path.clone();
-            f.writer
-                .flush()
-                .map_err(|source| RecordError::Write { path, source })?;
+            self.sync()?;
+            self.apply_retention();
         }
+        Ok(())
+    }
+
+    /// Closes the open chunk, writes it and fdatasyncs the file; what was written before is
+    /// then durable. Called by [`Recorder::tick`] every flush interval.
+    pub fn sync(&mut self) -> Result<(), RecordError> {
+        let Some(f) = &mut self.open else {
+            return Ok(());
+        };
+        f.last_flush = Instant::now();
+        let write_err = |source| RecordError::Write {
+            path: f.path.clone(),
+            source,
+        };
+        f.writer.flush().map_err(write_err)?;
+        f.sync.sync_data().map_err(|e| write_err(e.into()))?;
+        self.counters.frames_durable += std::mem::take(&mut f.pending_frames);
+        self.counters.messages_durable += std::mem::take(&mut f.pending_messages);
         Ok(())
     }
 
@@ -299,6 +403,9 @@ impl Recorder {
         f.writer.finish().map_err(write_err)?;
         let mut sink = f.writer.into_inner();
         sink.flush().map_err(|e| write_err(e.into()))?;
+        f.sync.sync_data().map_err(|e| write_err(e.into()))?;
+        self.counters.frames_durable += f.pending_frames;
+        self.counters.messages_durable += f.pending_messages;
         Ok(())
     }
 
@@ -307,4 +414,19 @@ impl Recorder {
         self.close()?;
         Ok(std::mem::take(&mut self.files))
     }
+}
+
+/// Adds `topic`'s schema and channel.
+fn add_channel(writer: &mut mcap::Writer<Counting>, topic: &Topic) -> mcap::McapResult<u16> {
+    let schema = writer.add_schema(topic.schema_name, SCHEMA_ENCODING, topic.schema.as_bytes())?;
+    writer.add_channel(schema, topic.name, MESSAGE_ENCODING, &BTreeMap::new())
+}
+
+/// fsyncs the folder holding `path`, so the new file's name survives a power cut.
+fn sync_dir(path: &Path) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    File::open(dir)?.sync_all()
 }

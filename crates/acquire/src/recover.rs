@@ -1,6 +1,8 @@
 //! `driveby recover`: copies every readable message of a truncated or damaged recording into a
 //! new, properly finished MCAP file. A recorder killed mid-run leaves its complete chunks
-//! intact; the reader stops at the first record it cannot parse.
+//! intact; the reader stops at the first record it cannot parse. A recording killed before its
+//! first flush holds no message yet but is a recording (its header reached the disk at
+//! creation): it recovers to a valid, empty file rather than an error.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter};
@@ -51,7 +53,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
             }
         }
     }
-    if messages == 0 {
+    if messages == 0 && !starts_as_mcap(input) {
         drop(writer);
         let _ = std::fs::remove_file(output);
         return Err(RecoverError::Empty {
@@ -61,4 +63,13 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
     }
     writer.finish().map_err(|e| write_err(&e))?;
     Ok(RecoverReport { messages, stopped })
+}
+
+/// The file begins with the MCAP magic.
+fn starts_as_mcap(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 8];
+    File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok_and(|()| &magic == b"\x89MCAP0\r\n")
 }

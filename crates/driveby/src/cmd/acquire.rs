@@ -13,6 +13,7 @@ use driveby_acquire::core::{AcquireCore, CoreConfig};
 use driveby_acquire::daemon::{RunOptions, Sinks, run as run_loop};
 use driveby_acquire::ipc::IpcPublisher;
 use driveby_acquire::recorder::{Recorder, RecorderOptions};
+use driveby_acquire::retention::Retention;
 use driveby_acquire::service::SdNotify;
 use driveby_acquire::source::candump::CandumpSource;
 use driveby_acquire::source::mcap_replay::McapSource;
@@ -206,7 +207,8 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
     let cfg = &loaded.config;
     let recorder = if cfg.record.enabled {
         let opts = RecorderOptions::from(&cfg.record);
-        Some(Recorder::in_dir(&cfg.record.dir, opts, source.iface())?)
+        let retention = Retention::from(&cfg.record);
+        Some(Recorder::in_dir(&cfg.record.dir, opts, source.iface())?.with_retention(retention))
     } else {
         None
     };

@@ -140,10 +140,18 @@ pub struct RecordConfig {
     pub rotate_interval_s: u64,
     /// Uncompressed chunk size; a SIGKILL loses at most the open chunk.
     pub chunk_size_kib: u64,
-    /// Write out the open chunk at least this often.
+    /// Close the open chunk, write it out and fdatasync the file at least this often: a kill or
+    /// a power cut loses at most this much of the stream.
     pub flush_interval_s: f64,
     /// Chunk compression.
     pub compression: Compression,
+    /// Delete the oldest recordings once the folder holds more than this; 0 = no quota.
+    #[serde(default)]
+    pub quota_mib: u64,
+    /// Delete the oldest recordings while the folder's filesystem has less free space than
+    /// this; 0 = no floor.
+    #[serde(default)]
+    pub min_free_mib: u64,
 }
 
 /// MCAP chunk compression.
@@ -183,8 +191,10 @@ impl Default for AcquireConfig {
                 rotate_size_mib: 512,
                 rotate_interval_s: 3600,
                 chunk_size_kib: 1024,
-                flush_interval_s: 5.0,
+                flush_interval_s: 1.0,
                 compression: Compression::Zstd,
+                quota_mib: 0,
+                min_free_mib: 0,
             },
             health: HealthConfig {
                 interval_s: 10.0,
@@ -263,6 +273,12 @@ impl AcquireConfig {
             "16 to 65536",
         )?;
         c.range("record.flush_interval_s", r.flush_interval_s, 0.1, 600.0)?;
+        c.require(
+            r.quota_mib == 0 || r.quota_mib >= 2 * r.rotate_size_mib,
+            "record.quota_mib",
+            r.quota_mib,
+            "0 (no quota) or at least twice record.rotate_size_mib",
+        )?;
         c.range("health.interval_s", self.health.interval_s, 0.1, 3600.0)?;
         c.range(
             "health.node_silent_after_s",
