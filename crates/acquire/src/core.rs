@@ -1,16 +1,26 @@
 //! The sans-io heart of the daemon: received frames in, decoded and time-stamped outputs out.
 //! Decodes by the DBC, runs each node's clock model, applies calibration, gathers axle samples
 //! into batches, pairs GNSS position with velocity, and counts everything that goes wrong.
+//! It publishes the vehicle speed of one chosen J1939 sender ([`speed`]), takes a status frame
+//! as our node's only when it is plausible ([`status`]), and measures health and silence on
+//! a run clock that ignores jumps of the frames' time ([`run_clock`]).
 //! No sockets, files or clocks: the adapters around it provide those.
 
 use driveby_wire::axle::Axle;
-use driveby_wire::can::{CodecError, GnssPosition, Record, TypedCodec};
+pub mod run_clock;
+pub mod speed;
+pub mod status;
+
+use driveby_wire::can::{CodecError, GnssPosition, NodeStatus, Record, TypedCodec};
 use driveby_wire::config::{Calibration, TrailerConfig};
 use driveby_wire::ipc::{ACCEL_BATCH_CAPACITY, AccelBatch, GnssFix, SpeedSample, speed_source};
 
 use crate::clock::{ClockConfig, Discontinuity, NodeClock};
-use crate::health::{Counters, HealthReport, NodeStats};
+use crate::health::{Counters, HealthReport, NodeStats, StatusConflict};
 use crate::source::{CAN_ERR_BUSOFF, RxFrame, RxKind};
+use run_clock::{RunClock, RunClockConfig, TimeJump};
+use speed::{SpeedDecision, SpeedPriority, SpeedSelector};
+use status::StatusGuard;
 
 /// A GNSS velocity frame pairs with a position frame at most this much older, ns.
 const GNSS_PAIR_NS: u64 = 200_000_000;
@@ -37,12 +47,40 @@ pub enum Output {
     },
 }
 
+/// Something worth a log line that is not an output: the daemon reports these as they happen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Notice {
+    /// The frames' time jumped; the run clock ignored the step.
+    TimeJump(TimeJump),
+    /// The vehicle speed now comes from another J1939 sender.
+    SpeedSource {
+        /// The sender before, if any.
+        from: Option<u8>,
+        /// The sender from now on.
+        to: u8,
+        /// Receive time of the first frame from it, ns.
+        t_ns: u64,
+    },
+    /// A status frame on a node's id was refused (reported when the reason changes).
+    StatusConflict {
+        /// Node id.
+        node: u8,
+        /// CAN id the frame came on.
+        id: u32,
+        /// Why it was refused.
+        conflict: StatusConflict,
+    },
+}
+
 struct NodeState {
     stats: NodeStats,
     calibration: Calibration,
     clock: NodeClock,
     batch: Option<AccelBatch>,
     gap_pending: bool,
+    guard: StatusGuard,
+    /// Half the DBC cycle time of the node's status message, ns.
+    status_min_interval_ns: u64,
 }
 
 /// Settings of the core.
@@ -50,8 +88,14 @@ struct NodeState {
 pub struct CoreConfig {
     /// Node clock model.
     pub clock: ClockConfig,
-    /// A node with no frame for this long is silent, ns.
+    /// A node with no accel frame for this long is silent, ns.
     pub silent_after_ns: u64,
+    /// What steps of the frames' time the run clock follows.
+    pub run_clock: RunClockConfig,
+    /// J1939 senders the vehicle speed may come from, best first.
+    pub speed_priority: SpeedPriority,
+    /// The chosen speed sender is silent after this long without a speed, ns.
+    pub speed_silent_after_ns: u64,
 }
 
 impl Default for CoreConfig {
@@ -59,6 +103,9 @@ impl Default for CoreConfig {
         Self {
             clock: ClockConfig::default(),
             silent_after_ns: 2_000_000_000,
+            run_clock: RunClockConfig::default(),
+            speed_priority: SpeedPriority::default(),
+            speed_silent_after_ns: 1_000_000_000,
         }
     }
 }
@@ -71,8 +118,10 @@ pub struct AcquireCore {
     index: [u8; 256],
     counters: Counters,
     position: Option<(u64, GnssPosition)>,
+    run_clock: RunClock,
     start_ns: Option<u64>,
-    now_ns: u64,
+    speed: SpeedSelector,
+    notices: Vec<Notice>,
 }
 
 const NO_NODE: u8 = u8::MAX;
@@ -87,8 +136,10 @@ impl AcquireCore {
             index: [NO_NODE; 256],
             counters: Counters::default(),
             position: None,
+            run_clock: RunClock::new(cfg.run_clock),
             start_ns: None,
-            now_ns: 0,
+            speed: SpeedSelector::new(cfg.speed_priority, cfg.speed_silent_after_ns),
+            notices: Vec::new(),
         };
         for n in &trailer.nodes {
             core.add_node(n.id, Some(n.axle), n.calibration);
@@ -98,12 +149,22 @@ impl AcquireCore {
 
     fn add_node(&mut self, id: u8, axle: Option<Axle>, calibration: Calibration) -> usize {
         let i = self.nodes.len();
+        let cycle_ms = self
+            .codec
+            .database()
+            .messages()
+            .iter()
+            .find(|m| m.role.as_deref() == Some("node_status") && m.node == Some(id))
+            .and_then(|m| m.cycle_time_ms)
+            .unwrap_or(0);
         self.nodes.push(NodeState {
             stats: NodeStats::new(id, axle),
             calibration,
             clock: NodeClock::new(self.cfg.clock),
             batch: None,
             gap_pending: false,
+            guard: StatusGuard::default(),
+            status_min_interval_ns: u64::from(cycle_ms) * 500_000,
         });
         // More than 255 distinct nodes cannot happen with u8 ids minus the sentinel.
         self.index[usize::from(id)] = i.min(254) as u8;
@@ -132,20 +193,46 @@ impl AcquireCore {
         self.nodes.iter().map(|n| &n.stats)
     }
 
-    /// Latest time seen (frame or idle tick), ns.
+    /// The run clock's time, ns: frame time with jumps left out, or the host's monotonic
+    /// time once [`Self::host_time`] was called. Health intervals are measured on it.
     pub fn now_ns(&self) -> u64 {
-        self.now_ns
+        self.run_clock.now_ns().unwrap_or(0)
     }
 
-    /// Advances the core's notion of "now" without a frame (a live source's idle tick).
+    /// A live source's idle tick at frame-time `now_ns` (without a host clock, the run clock
+    /// follows it like a frame's time).
     pub fn tick(&mut self, now_ns: u64) {
-        self.start_ns.get_or_insert(now_ns);
-        self.now_ns = self.now_ns.max(now_ns);
+        self.follow(now_ns);
+    }
+
+    /// Drives the run clock from the host's monotonic time (live sources), ns.
+    pub fn host_time(&mut self, mono_ns: u64) {
+        self.run_clock.host(mono_ns);
+        self.start_ns.get_or_insert(self.now_ns());
+    }
+
+    /// The J1939 sender the vehicle speed comes from, once one is chosen.
+    pub fn speed_source(&self) -> Option<u8> {
+        self.speed.chosen()
+    }
+
+    /// Takes what happened since the last call that deserves a log line.
+    pub fn take_notices(&mut self) -> Vec<Notice> {
+        std::mem::take(&mut self.notices)
+    }
+
+    fn follow(&mut self, t_ns: u64) {
+        if let Some(jump) = self.run_clock.follow(t_ns) {
+            self.counters.time_jumps += 1;
+            self.notices.push(Notice::TimeJump(jump));
+        }
+        let now = self.now_ns();
+        self.start_ns.get_or_insert(now);
     }
 
     /// Processes one frame, appending what it produced to `out`.
     pub fn push(&mut self, rx: &RxFrame, out: &mut Vec<Output>) {
-        self.tick(rx.t_ns);
+        self.follow(rx.t_ns);
         self.counters.frames += 1;
         let frame = match rx.kind {
             RxKind::Data(f) => f,
@@ -180,11 +267,7 @@ impl AcquireCore {
         let t_ns = rx.t_ns;
         match record {
             Record::Accel(a) => self.accel(t_ns, a.node, a.counter, a.samples_mps2(), out),
-            Record::NodeStatus(s) => {
-                let i = self.node_index(s.node);
-                self.nodes[i].stats.status = Some(s);
-                self.nodes[i].stats.last_frame_t_ns = Some(t_ns);
-            }
+            Record::NodeStatus(s) => self.status(frame.id, &s),
             Record::GnssPosition(p) => self.position = Some((t_ns, p)),
             Record::GnssVelocity(v) => {
                 if let Some((tp, p)) = self.position
@@ -203,6 +286,23 @@ impl AcquireCore {
                 }
             }
             Record::WheelSpeed(w) => {
+                let now = self.now_ns();
+                let decision = self
+                    .speed
+                    .offer(w.source_address, w.speed_mps.is_some(), now);
+                match decision {
+                    SpeedDecision::Ignore => {
+                        if self.speed.chosen() != Some(w.source_address) {
+                            self.counters.speed_other_sources += 1;
+                        }
+                        return;
+                    }
+                    SpeedDecision::Switched { from, to } => {
+                        self.counters.speed_source_switches += 1;
+                        self.notices.push(Notice::SpeedSource { from, to, t_ns });
+                    }
+                    SpeedDecision::Use => {}
+                }
                 if let Some(speed_mps) = w.speed_mps {
                     out.push(Output::Speed(SpeedSample {
                         t_ns,
@@ -214,12 +314,58 @@ impl AcquireCore {
         }
     }
 
+    /// A status frame on node `s.node`'s id `id`: taken, held until samples arrive, or refused.
+    fn status(&mut self, id: u32, s: &NodeStatus) {
+        let now = self.now_ns();
+        let i = self.node_index(s.node);
+        let n = &mut self.nodes[i];
+        n.stats.status_frames += 1;
+        n.stats.first_status_ns.get_or_insert(now);
+        if n.stats.frames == 0 {
+            // Not ours until the node has sent a sample; the latest one waits for that.
+            n.guard.pending = Some((*s, now, id));
+            return;
+        }
+        let verdict = n
+            .guard
+            .check(s, n.clock.rate_hz(), now, n.status_min_interval_ns);
+        self.verdict(i, id, *s, verdict);
+    }
+
+    fn verdict(&mut self, i: usize, id: u32, s: NodeStatus, verdict: Result<(), StatusConflict>) {
+        let n = &mut self.nodes[i];
+        match verdict {
+            Ok(()) => n.stats.status = Some(s),
+            Err(conflict) => {
+                n.stats.status_rejected += 1;
+                self.counters.status_rejected += 1;
+                if n.stats.conflict != Some(conflict) {
+                    self.notices.push(Notice::StatusConflict {
+                        node: n.stats.node,
+                        id,
+                        conflict,
+                    });
+                }
+                n.stats.conflict = Some(conflict);
+            }
+        }
+    }
+
     fn accel(&mut self, t_ns: u64, node: u8, counter: u16, samples: &[f64], out: &mut Vec<Output>) {
         let i = self.node_index(node);
+        let now = self.now_ns();
         let n = &mut self.nodes[i];
         n.stats.frames += 1;
         n.stats.last_frame_t_ns = Some(t_ns);
+        n.stats.last_seen_ns = Some(now);
         let obs = n.clock.observe(counter, samples.len(), t_ns);
+        if let Some((s, at, id)) = n.guard.pending.take() {
+            let verdict = n
+                .guard
+                .check(&s, n.clock.rate_hz(), at, n.status_min_interval_ns);
+            self.verdict(i, id, s, verdict);
+        }
+        let n = &mut self.nodes[i];
         if let Some(what) = obs.discontinuity {
             n.stats.counter_gaps += 1;
             n.stats.missing_samples += what.missing();
@@ -264,15 +410,18 @@ impl AcquireCore {
         }
     }
 
-    /// The health report at the core's current time.
+    /// The health report at the run clock's current time.
     pub fn health(&self) -> HealthReport {
         let stats: Vec<NodeStats> = self.nodes.iter().map(|n| n.stats).collect();
-        HealthReport::build(
-            self.now_ns,
+        let now = self.now_ns();
+        let mut report = HealthReport::build(
+            now,
             &self.counters,
             &stats,
-            self.start_ns.unwrap_or(self.now_ns),
+            self.start_ns.unwrap_or(now),
             self.cfg.silent_after_ns,
-        )
+        );
+        report.speed_source_address = self.speed.chosen();
+        report
     }
 }

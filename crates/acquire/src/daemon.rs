@@ -10,7 +10,7 @@ use driveby_wire::can::hex_encode;
 use driveby_wire::ipc::AccelBatch;
 use driveby_wire::topics::{self, CanFrameMsg, GnssFixMsg, SpeedSource, TrailerAccelMsg};
 
-use crate::core::{AcquireCore, Output};
+use crate::core::{AcquireCore, Notice, Output};
 use crate::error::AcquireError;
 use crate::ipc::IpcPublisher;
 use crate::recorder::Recorder;
@@ -153,6 +153,35 @@ impl Loop<'_> {
         }
     }
 
+    fn notices(&mut self) {
+        let jumps = self.core.counters().time_jumps;
+        for n in self.core.take_notices() {
+            match n {
+                // Garbage times could jump on every frame: the first ten, then at powers of two.
+                Notice::TimeJump(_) if jumps > 10 && !jumps.is_power_of_two() => {}
+                Notice::TimeJump(j) => tracing::warn!(
+                    total = jumps,
+                    from_ns = j.from_ns,
+                    to_ns = j.to_ns,
+                    step_s = j.step_ns() as f64 / 1e9,
+                    "frame time jumped; health and silence ignore the step"
+                ),
+                Notice::SpeedSource { from, to, t_ns } => tracing::warn!(
+                    from_source_address = from,
+                    to_source_address = to,
+                    t_ns,
+                    "vehicle speed now from another J1939 sender"
+                ),
+                Notice::StatusConflict { node, id, conflict } => tracing::warn!(
+                    node,
+                    id = format_args!("{id:#x}"),
+                    %conflict,
+                    "status frame refused: not from our node"
+                ),
+            }
+        }
+    }
+
     fn health(&mut self) {
         if let Some(p) = &self.sinks.ipc {
             self.core.counters_mut().ipc_overruns = p.overruns();
@@ -170,6 +199,26 @@ impl Loop<'_> {
             silent_nodes = m.nodes.iter().filter(|n| n.silent).count(),
             "health"
         );
+        let c = &report.counters;
+        tracing::info!(
+            speed_source_address = report.speed_source_address,
+            speed_other_sources = c.speed_other_sources,
+            speed_source_switches = c.speed_source_switches,
+            status_rejected = c.status_rejected,
+            time_jumps = c.time_jumps,
+            remote_frames = c.remote_frames,
+            malformed = c.malformed,
+            "bus health"
+        );
+        for k in &report.conflicts {
+            tracing::warn!(
+                node = k.node,
+                conflict = %k.conflict,
+                rejected = k.rejected,
+                status_frames = k.status_frames,
+                "another sender's frames on this node's status id"
+            );
+        }
         if let Some(r) = &self.sinks.recorder {
             // Received above; durable here: only frames in fdatasync'd chunks.
             let c = r.counters();
@@ -232,6 +281,10 @@ pub fn run(
     let pace = opts.realtime && !source.is_live();
     let mut pace_origin: Option<(u64, Instant)> = None;
     let mut next_health: Option<u64> = None;
+    // A live source's health runs on the host's monotonic clock, started at the wall time.
+    let host_clock = source
+        .is_live()
+        .then(|| (crate::source::now_ns(), Instant::now()));
     let mut n: u64 = 0;
     let result = loop {
         if opts.stop.load(Ordering::Relaxed) {
@@ -244,6 +297,10 @@ pub fn run(
             Err(e) => break Err(AcquireError::from(e)),
         };
         n += 1;
+        if let Some((wall0, mono0)) = host_clock {
+            let elapsed = u64::try_from(mono0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+            lp.core.host_time(wall0.saturating_add(elapsed));
+        }
         match event {
             SourceEvent::Frame(rx) => {
                 if pace {
@@ -276,6 +333,7 @@ pub fn run(
             }
             SourceEvent::Idle { now_ns } => lp.core.tick(now_ns),
         }
+        lp.notices();
         let now = lp.core.now_ns();
         let due = *next_health.get_or_insert(now + opts.health_interval_ns);
         if now >= due {

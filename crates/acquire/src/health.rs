@@ -31,28 +31,41 @@ pub struct Counters {
     pub ipc_overruns: u64,
     /// Records the source could not parse.
     pub malformed: u64,
+    /// Vehicle speed frames dropped because they came from a sender other than the chosen one.
+    pub speed_other_sources: u64,
+    /// Times the chosen speed sender changed (the first choice included).
+    pub speed_source_switches: u64,
+    /// Status frames not taken as our node's (see [`StatusConflict`]).
+    pub status_rejected: u64,
+    /// Steps of the frames' time the run clock ignored.
+    pub time_jumps: u64,
 }
 
-/// The recorder's counters: what reached the disk, and what retention removed.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct RecordCounters {
-    /// CAN frames handed to the recorder (`/can/frames` messages).
-    pub frames_written: u64,
-    /// Of those, frames in chunks that were written, flushed and fdatasync'd: a kill or a
-    /// power cut cannot lose them.
-    pub frames_durable: u64,
-    /// Messages of every topic handed to the recorder.
-    pub messages_written: u64,
-    /// Of those, messages on disk as `frames_durable`.
-    pub messages_durable: u64,
-    /// Recordings deleted by retention.
-    pub files_deleted: u64,
-    /// Bytes those files held.
-    pub bytes_freed: u64,
-    /// Bytes the recording folder holds, at the last retention sweep.
-    pub usage_bytes: u64,
-    /// Retention sweeps that failed (listing, free space or a delete).
-    pub retention_errors: u64,
+/// Why a status frame on one of our node's ids was not taken as the node's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StatusConflict {
+    /// Error bits the DBC reserves (always 0 from our nodes) are set.
+    ReservedBits(u8),
+    /// A value our node cannot report (named).
+    Implausible(&'static str),
+    /// A value that cannot change without a reset differs from the node's earlier status.
+    Changed(&'static str),
+    /// Sooner after the previous status than the node sends them.
+    TooFrequent,
+    /// Status frames arrive but the node sends no samples.
+    NoSamples,
+}
+
+impl std::fmt::Display for StatusConflict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::ReservedBits(b) => write!(f, "reserved error bits set (flags {b})"),
+            Self::Implausible(what) => write!(f, "implausible {what}"),
+            Self::Changed(what) => write!(f, "{what} changed without a reset"),
+            Self::TooFrequent => f.write_str("status sent faster than its cycle time"),
+            Self::NoSamples => f.write_str("status frames but no samples"),
+        }
+    }
 }
 
 /// The recorder's counters: what reached the disk, and what retention removed.
@@ -90,10 +103,20 @@ pub struct NodeStats {
     pub counter_gaps: u64,
     /// Samples lost in them.
     pub missing_samples: u64,
-    /// Receive time of the last frame of any kind from the node, ns.
+    /// Receive time of the node's last accel frame, ns (frame time).
     pub last_frame_t_ns: Option<u64>,
-    /// The last status frame.
+    /// Run-clock time of the node's last accel frame, ns: what silence is measured on.
+    pub last_seen_ns: Option<u64>,
+    /// The last status frame taken as the node's.
     pub status: Option<NodeStatus>,
+    /// Status frames on the node's ids, taken or not.
+    pub status_frames: u64,
+    /// Of those, not taken as the node's.
+    pub status_rejected: u64,
+    /// Why the last one not taken was refused, or that the node sends status but no samples.
+    pub conflict: Option<StatusConflict>,
+    /// Run-clock time of the first status frame, ns.
+    pub first_status_ns: Option<u64>,
 }
 
 impl NodeStats {
@@ -106,15 +129,48 @@ impl NodeStats {
             counter_gaps: 0,
             missing_samples: 0,
             last_frame_t_ns: None,
+            last_seen_ns: None,
             status: None,
+            status_frames: 0,
+            status_rejected: 0,
+            conflict: None,
+            first_status_ns: None,
         }
     }
 
-    /// No frame for longer than `silent_after_ns` before `now_ns` (counting from `start_ns`
-    /// for a node never heard).
+    /// No accel frame for longer than `silent_after_ns` before run-clock time `now_ns`
+    /// (counting from `start_ns` for a node never heard). Status frames do not count: a
+    /// node is alive when its samples arrive.
     pub fn is_silent(&self, now_ns: u64, start_ns: u64, silent_after_ns: u64) -> bool {
-        now_ns.saturating_sub(self.last_frame_t_ns.unwrap_or(start_ns)) > silent_after_ns
+        now_ns.saturating_sub(self.last_seen_ns.unwrap_or(start_ns)) > silent_after_ns
     }
+
+    /// The conflict to report at `now_ns`: a refused status, or status frames for longer than
+    /// `silent_after_ns` from a node that has sent no sample.
+    pub fn conflict_at(&self, now_ns: u64, silent_after_ns: u64) -> Option<StatusConflict> {
+        let status_only = self.frames == 0
+            && self
+                .first_status_ns
+                .is_some_and(|t| now_ns.saturating_sub(t) > silent_after_ns);
+        if status_only {
+            Some(StatusConflict::NoSamples)
+        } else {
+            self.conflict
+        }
+    }
+}
+
+/// A node whose status ids carry frames that are not its own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeConflict {
+    /// Node id.
+    pub node: u8,
+    /// Why.
+    pub conflict: StatusConflict,
+    /// Status frames refused so far.
+    pub rejected: u64,
+    /// Status frames seen so far.
+    pub status_frames: u64,
 }
 
 /// One health report in both published forms.
@@ -124,6 +180,12 @@ pub struct HealthReport {
     pub msg: AcquireHealthMsg,
     /// One iceoryx2 payload per node.
     pub nodes: Vec<NodeHealth>,
+    /// Nodes whose status ids carry someone else's frames.
+    pub conflicts: Vec<NodeConflict>,
+    /// The J1939 source address the vehicle speed comes from, once one is chosen.
+    pub speed_source_address: Option<u8>,
+    /// Counters beyond those in `msg`.
+    pub counters: Counters,
 }
 
 impl HealthReport {
@@ -179,6 +241,23 @@ impl HealthReport {
                 }),
             })
             .collect();
-        Self { msg, nodes: ipc }
+        let conflicts = nodes
+            .iter()
+            .filter_map(|n| {
+                Some(NodeConflict {
+                    node: n.node,
+                    conflict: n.conflict_at(now_ns, silent_after_ns)?,
+                    rejected: n.status_rejected,
+                    status_frames: n.status_frames,
+                })
+            })
+            .collect();
+        Self {
+            msg,
+            nodes: ipc,
+            conflicts,
+            speed_source_address: None,
+            counters: *c,
+        }
     }
 }
