@@ -9,6 +9,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
+use driveby_acquire::core::speed::SpeedPriority;
 use driveby_acquire::core::{AcquireCore, CoreConfig};
 use driveby_acquire::daemon::{RunOptions, Sinks, run as run_loop};
 use driveby_acquire::ipc::IpcPublisher;
@@ -219,6 +220,9 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
     };
     let core_cfg = CoreConfig {
         silent_after_ns: (cfg.health.node_silent_after_s * 1e9) as u64,
+        speed_priority: SpeedPriority::new(&cfg.speed.ccvs_source_addresses)
+            .context("acquire.toml speed.ccvs_source_addresses: 1 to 16 distinct addresses")?,
+        speed_silent_after_ns: (cfg.speed.source_silent_after_s * 1e9) as u64,
         ..CoreConfig::default()
     };
     let mut core = AcquireCore::new(loaded.codec.clone(), &loaded.trailer, core_cfg);

@@ -24,6 +24,9 @@ pub struct AcquireConfig {
     pub record: RecordConfig,
     /// Health reporting.
     pub health: HealthConfig,
+    /// Which J1939 senders the vehicle speed may come from.
+    #[serde(default)]
+    pub speed: SpeedConfig,
 }
 
 /// Where frames come from; the same choices as `--source KIND:ARG` on the command line.
@@ -176,6 +179,26 @@ pub struct HealthConfig {
     pub node_silent_after_s: f64,
 }
 
+/// Vehicle speed (J1939 CCVS1) settings: several ECUs of a truck send it, one is used at a time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedConfig {
+    /// J1939 source addresses allowed to give the speed, best first (1 to 16, distinct).
+    pub ccvs_source_addresses: Vec<u8>,
+    /// The sender in use is given up after this long without a speed.
+    pub source_silent_after_s: f64,
+}
+
+impl Default for SpeedConfig {
+    /// Engine #1 (0x00), then the brake system controller (0x0B), then the tachograph (0xEE).
+    fn default() -> Self {
+        Self {
+            ccvs_source_addresses: vec![0x00, 0x0B, 0xEE],
+            source_silent_after_s: 1.0,
+        }
+    }
+}
+
 impl Default for AcquireConfig {
     fn default() -> Self {
         Self {
@@ -200,6 +223,7 @@ impl Default for AcquireConfig {
                 interval_s: 10.0,
                 node_silent_after_s: 2.0,
             },
+            speed: SpeedConfig::default(),
         }
     }
 }
@@ -285,6 +309,24 @@ impl AcquireConfig {
             self.health.node_silent_after_s,
             0.01,
             3600.0,
+        )?;
+        let sp = &self.speed;
+        let addrs = &sp.ccvs_source_addresses;
+        c.require(
+            (1..=16).contains(&addrs.len())
+                && addrs
+                    .iter()
+                    .enumerate()
+                    .all(|(i, a)| !addrs[..i].contains(a)),
+            "speed.ccvs_source_addresses",
+            format!("{addrs:?}"),
+            "1 to 16 distinct J1939 source addresses (0 to 255)",
+        )?;
+        c.range(
+            "speed.source_silent_after_s",
+            sp.source_silent_after_s,
+            0.05,
+            60.0,
         )?;
         Ok(())
     }
