@@ -40,6 +40,9 @@ pub struct Processor {
     /// `(applies from, truth)`, oldest first.
     truths: Vec<(u64, Truth)>,
     baselines: Baselines,
+    /// Crossings already reported or stored, by (bridge, entry time): a recording analysed or
+    /// replayed again must not count twice in a baseline.
+    seen: std::collections::HashSet<(String, u64)>,
     pending: Vec<CrossingEvent>,
     detected: Vec<DetectorOutput>,
     outputs: Vec<Output>,
@@ -68,6 +71,7 @@ impl Processor {
             gnss_speed: SpeedTrack::new(keep_s),
             truths: Vec::new(),
             baselines: Baselines::new(config.baseline, trailer.vehicle.clone()),
+            seen: std::collections::HashSet::new(),
             pending: Vec::new(),
             detected: Vec::new(),
             outputs: Vec::new(),
@@ -82,6 +86,12 @@ impl Processor {
             .iter()
             .filter_map(|s| self.baselines.restore(s).err())
             .collect()
+    }
+
+    /// Crossings seen before (the results store's, by bridge and entry time): reported again,
+    /// they are not compared and do not enter a baseline.
+    pub fn mark_seen(&mut self, crossings: impl IntoIterator<Item = (String, u64)>) {
+        self.seen.extend(crossings);
     }
 
     /// The damping indicator the baselines compare.
@@ -270,8 +280,15 @@ impl Processor {
             .find(|(t, _)| *t <= ev.t_front_enter_ns)
             .or(self.truths.first())
             .map(|(_, truth)| truth.clone());
-        report.change = self.baselines.update(&report);
-        let usable = self.baselines.usable(&report).is_some();
+        let first = self
+            .seen
+            .insert((report.bridge_id.clone(), report.t_enter_ns));
+        report.change = if first {
+            self.baselines.update(&report)
+        } else {
+            None
+        };
+        let usable = first && self.baselines.usable(&report).is_some();
         let id = report.bridge_id.clone();
         self.outputs.push(Output::Report(Box::new(report)));
         if usable && let Some(snapshot) = self.baselines.snapshot(&id) {

@@ -109,7 +109,10 @@ fn version_2_change_rows_are_kept_and_its_baselines_rebuilt() {
         .expect("rows");
     }
     let store = Store::open(&path).expect("migrates");
-    assert_eq!(store.schema_version().expect("version"), 3);
+    assert_eq!(
+        store.schema_version().expect("version"),
+        schema::current_version()
+    );
     let kept: (f64, bool) = rusqlite::Connection::open(&path)
         .expect("open")
         .query_row(
@@ -133,11 +136,13 @@ fn child_writer_until_killed() {
     let Ok(path) = std::env::var("DRIVEBY_STORE_CHILD_DB") else {
         return;
     };
-    let r = one_report();
+    let mut r = one_report();
     let writer = StoreWriter::spawn(&path, 64).expect("writer");
     let marker = format!("{path}.started");
     std::fs::write(&marker, b"1").expect("marker");
     loop {
+        // A new crossing each time: the store keeps one row per crossing.
+        r.t_enter_ns += 1;
         if !writer.submit(&r) {
             std::thread::sleep(Duration::from_millis(1));
         }

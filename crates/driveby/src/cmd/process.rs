@@ -246,8 +246,9 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| ProcessConfig::resolve(&base, &config.store.path));
     let mut processor = Processor::new(&bridges.bridges, &trailer, &config);
+    // Stored baselines go on; stored crossings, replayed again, change no baseline.
     let stored = Store::open(&db)
-        .and_then(|s| s.baselines())
+        .and_then(|s| s.resume(&mut processor))
         .with_context(|| format!("opening the results store {}", db.display()))?;
     for bridge in &stored.unreadable {
         tracing::warn!(
@@ -255,12 +256,13 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
             "stored baseline is of an older format; the bridge builds a new one"
         );
     }
-    for refused in processor.restore_baselines(&stored.readable) {
+    for refused in &stored.refused {
         tracing::warn!(%refused, "stored baseline not restored; the bridge builds a new one");
     }
     tracing::info!(
         indicator = processor.indicator().name(),
-        restored = stored.readable.len(),
+        restored = stored.restored,
+        known_crossings = stored.known_crossings,
         "damping indicator"
     );
     let writer = StoreWriter::spawn(&db, config.store.queue)
@@ -293,6 +295,7 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
     tracing::info!(
         ?exit,
         stored = stats.written.load(std::sync::atomic::Ordering::Relaxed),
+        already_stored = stats.duplicates.load(std::sync::atomic::Ordering::Relaxed),
         dropped = stats.dropped.load(std::sync::atomic::Ordering::Relaxed),
         "driveby process stopping"
     );

@@ -3,6 +3,10 @@
 //! indicators, quality and change statistics, and per-bridge baselines. The live processor
 //! writes through [`StoreWriter`], a thread fed by a bounded channel, so a slow disk never
 //! blocks the stream: when the queue is full a report is dropped and counted.
+//!
+//! A crossing is stored once: its identity is (bridge, time the front trailer axle entered the
+//! deck), UNIQUE in the schema, so analysing or replaying the same recording again stores
+//! nothing new ([`Store::insert_if_new`], [`WriterStats::duplicates`]).
 
 pub mod schema;
 
@@ -15,8 +19,9 @@ use crossbeam_channel::{Sender, TrySendError, bounded};
 use rusqlite::{Connection, OptionalExtension, params};
 use serde::{Deserialize, Serialize};
 
-use crate::baseline::BaselineSnapshot;
+use crate::baseline::{BaselineSnapshot, RestoreError};
 use crate::error::{ProcessError, Result};
+use crate::processor::Processor;
 use crate::report::CrossingReport;
 
 /// One row of a bridge's history.
@@ -48,6 +53,19 @@ pub struct StoredBaselines {
     /// Bridges whose stored baseline this version cannot read (one of an older indicator):
     /// they build a new baseline from their next crossings.
     pub unreadable: Vec<String>,
+}
+
+/// What [`Store::resume`] handed a processor.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Resumed {
+    /// Baselines restored.
+    pub restored: usize,
+    /// Bridges whose stored baseline this version cannot read (they build a new one).
+    pub unreadable: Vec<String>,
+    /// Stored baselines the processor refused (another indicator or vehicle).
+    pub refused: Vec<RestoreError>,
+    /// Stored crossings the processor now knows, so a replay of them changes no baseline.
+    pub known_crossings: usize,
 }
 
 /// An open results database.
@@ -82,14 +100,39 @@ impl Store {
             .pragma_query_value(None, "journal_mode", |r| r.get(0))?)
     }
 
-    /// Stores one report (and its indicators, quality, change) in one transaction.
+    /// Stores one report (and its indicators, quality, change) in one transaction; returns its
+    /// row id, or the row id of the same crossing stored before (which is left as it was).
     pub fn insert(&mut self, r: &CrossingReport) -> Result<i64> {
+        match self.insert_if_new(r)? {
+            Some(id) => Ok(id),
+            None => self
+                .crossing_id(&r.bridge_id, r.t_enter_ns)?
+                .ok_or_else(|| ProcessError::Window("a stored crossing vanished".into())),
+        }
+    }
+
+    /// The row id of the crossing of `bridge_id` entered at `t_enter_ns`, if stored.
+    pub fn crossing_id(&self, bridge_id: &str, t_enter_ns: u64) -> Result<Option<i64>> {
+        Ok(self
+            .conn
+            .query_row(
+                "SELECT id FROM crossings WHERE bridge_id = ?1 AND t_enter_ns = ?2",
+                params![bridge_id, t_enter_ns as i64],
+                |r| r.get(0),
+            )
+            .optional()?)
+    }
+
+    /// Stores one report unless the same crossing (bridge and entry time) is stored already;
+    /// `None` for a duplicate, which changes nothing.
+    pub fn insert_if_new(&mut self, r: &CrossingReport) -> Result<Option<i64>> {
         let json = serde_json::to_string(r).map_err(|e| ProcessError::Window(e.to_string()))?;
         let tx = self.conn.transaction()?;
-        tx.execute(
+        let added = tx.execute(
             "INSERT INTO crossings (bridge_id, t_enter_ns, t_exit_ns, outcome, complete, direction,
                 speed_mps, lag_s, fs_hz, samples, truth_damping, report_json)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)
+             ON CONFLICT (bridge_id, t_enter_ns) DO NOTHING",
             params![
                 r.bridge_id,
                 r.t_enter_ns as i64,
@@ -105,6 +148,9 @@ impl Store {
                 json
             ],
         )?;
+        if added == 0 {
+            return Ok(None);
+        }
         let id = tx.last_insert_rowid();
         if let Some(ind) = &r.indicators {
             tx.execute(
@@ -168,7 +214,7 @@ impl Store {
             )?;
         }
         tx.commit()?;
-        Ok(id)
+        Ok(Some(id))
     }
 
     /// Stores a bridge's baseline.
@@ -208,6 +254,34 @@ impl Store {
             }
         }
         Ok(out)
+    }
+
+    /// The identity (bridge, entry time) of every stored crossing.
+    pub fn crossing_identities(&self) -> Result<Vec<(String, u64)>> {
+        let mut stmt = self
+            .conn
+            .prepare("SELECT bridge_id, t_enter_ns FROM crossings ORDER BY id")?;
+        let rows = stmt.query_map([], |r| {
+            Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)? as u64))
+        })?;
+        Ok(rows.collect::<rusqlite::Result<Vec<_>>>()?)
+    }
+
+    /// Picks up where the stored results end: restores the stored baselines into `processor`
+    /// and tells it which crossings are stored, so that the same recording replayed again
+    /// neither enters a baseline twice nor is compared against itself.
+    pub fn resume(&self, processor: &mut Processor) -> Result<Resumed> {
+        let stored = self.baselines()?;
+        let refused = processor.restore_baselines(&stored.readable);
+        let known = self.crossing_identities()?;
+        let known_crossings = known.len();
+        processor.mark_seen(known);
+        Ok(Resumed {
+            restored: stored.readable.len() - refused.len(),
+            unreadable: stored.unreadable,
+            refused,
+            known_crossings,
+        })
     }
 
     /// Number of stored crossings.
@@ -291,6 +365,8 @@ enum Job {
 pub struct WriterStats {
     /// Reports written.
     pub written: AtomicU64,
+    /// Reports not written because the same crossing was stored already.
+    pub duplicates: AtomicU64,
     /// Reports dropped because the queue was full.
     pub dropped: AtomicU64,
     /// Writes that failed.
@@ -319,11 +395,12 @@ impl StoreWriter {
             .spawn(move || {
                 for job in rx {
                     let ok = match job {
-                        Job::Report(r) => store.insert(&r).map(|_| ()),
-                        Job::Baseline(b, t) => store.save_baseline(&b, t),
+                        Job::Report(r) => store.insert_if_new(&r).map(|id| id.is_some()),
+                        Job::Baseline(b, t) => store.save_baseline(&b, t).map(|()| true),
                     };
                     match ok {
-                        Ok(()) => st.written.fetch_add(1, Ordering::Relaxed),
+                        Ok(true) => st.written.fetch_add(1, Ordering::Relaxed),
+                        Ok(false) => st.duplicates.fetch_add(1, Ordering::Relaxed),
                         Err(e) => {
                             tracing::error!(error = %e, "results store write failed");
                             st.failed.fetch_add(1, Ordering::Relaxed)

@@ -89,6 +89,20 @@ pub const MIGRATIONS: &[&str] = &[
      ALTER TABLE baselines RENAME COLUMN mean_log10 TO mean;
      ALTER TABLE baselines RENAME COLUMN std_log10 TO std;
      ALTER TABLE baselines ADD COLUMN indicator TEXT;",
+    // 4: a crossing's identity is its bridge and the time its front trailer axle entered the
+    // deck (the same in every analysis of the same recording, live or offline). Storing it
+    // again is a no-op; of the duplicates earlier versions stored, the first is kept.
+    "CREATE TEMP TABLE duplicate_crossings AS
+        SELECT id FROM crossings
+        WHERE id NOT IN (SELECT min(id) FROM crossings GROUP BY bridge_id, t_enter_ns);
+     DELETE FROM indicators WHERE crossing_id IN (SELECT id FROM duplicate_crossings);
+     DELETE FROM quality WHERE crossing_id IN (SELECT id FROM duplicate_crossings);
+     DELETE FROM change_log10_peak WHERE crossing_id IN (SELECT id FROM duplicate_crossings);
+     DELETE FROM damping WHERE crossing_id IN (SELECT id FROM duplicate_crossings);
+     DELETE FROM change WHERE crossing_id IN (SELECT id FROM duplicate_crossings);
+     DELETE FROM crossings WHERE id IN (SELECT id FROM duplicate_crossings);
+     DROP TABLE duplicate_crossings;
+     CREATE UNIQUE INDEX crossings_identity ON crossings (bridge_id, t_enter_ns);",
 ];
 
 /// The schema version this program writes.
