@@ -4,6 +4,7 @@
 //!   raw frames to signals and to typed records, and back. Sans-io: plain functions of bytes.
 //! - [`config`]: typed, validated trailer.toml, acquire.toml and iceoryx2.toml.
 //! - [`topics`]: MCAP topic names, JSON message structs and their JSON Schemas.
+//! - [`mcap_read`]: the one hardened, streaming reader of MCAP recordings.
 //! - `ipc` (feature `ipc`, on by default): iceoryx2 payload types, `#[repr(C)]` and heap-free.
 //! - [`axle`]: the front/rear axle name shared by all of them.
 //!
@@ -33,6 +34,7 @@ pub mod config;
 pub mod ipc;
 #[cfg(feature = "ipc")]
 pub mod ipc_services;
+pub mod mcap_read;
 pub mod topics;
 
 /// The committed `firmware-config/driveby.dbc`, for tests and examples; deployed code reads the file.
