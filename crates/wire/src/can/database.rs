@@ -59,6 +59,22 @@ impl MessageDef {
     }
 }
 
+/// The text of a DBC file.
+pub(crate) fn read_dbc(path: &Path) -> Result<String, DbcLoadError> {
+    std::fs::read_to_string(path).map_err(|source| DbcLoadError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// `e` as a problem of the file at `path`.
+pub(crate) fn in_file(path: &Path, e: DbcLoadError) -> DbcLoadError {
+    DbcLoadError::InFile {
+        path: path.display().to_string(),
+        source: Box::new(e),
+    }
+}
+
 /// J1939 parameter group number of a 29-bit id: data page and PDU format, plus the PDU
 /// specific byte for PDU2 groups (PF >= 240); for PDU1 it is a destination address and drops out.
 pub fn j1939_pgn(id: u32) -> u32 {
@@ -120,14 +136,11 @@ pub struct CanDatabase {
 }
 
 impl CanDatabase {
-    /// Reads and compiles a DBC file.
+    /// Reads and compiles a DBC file; every error names the file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, DbcLoadError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| DbcLoadError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_dbc_str(&text)
+        let text = read_dbc(path)?;
+        Self::from_dbc_str(&text).map_err(|e| in_file(path, e))
     }
 
     /// Compiles DBC text.

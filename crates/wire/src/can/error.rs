@@ -16,6 +16,21 @@ pub enum DbcLoadError {
     /// The text is not valid DBC syntax.
     #[error("DBC parse error: {0}")]
     Parse(String),
+    /// The DBC lacks a message the codec needs (an empty or foreign DBC).
+    #[error("the DBC has no {what}: the daemon needs it (is this the driveby DBC?)")]
+    MissingMessage {
+        /// The message wanted, by role and node.
+        what: String,
+    },
+    /// A problem in the DBC file at `path`.
+    #[error("DBC file {path}: {source}")]
+    InFile {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        #[source]
+        source: Box<DbcLoadError>,
+    },
     /// Two messages would answer the same identifier.
     #[error("DBC defines id {id:#x} (extended: {extended}) twice: {first} and {second}")]
     DuplicateId {

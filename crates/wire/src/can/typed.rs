@@ -16,7 +16,7 @@
 
 use std::collections::HashMap;
 
-use super::database::{CanDatabase, j1939_source_address, physical_to_raw};
+use super::database::{CanDatabase, in_file, j1939_source_address, physical_to_raw, read_dbc};
 use super::error::{CodecError, DbcLoadError};
 use super::frame::CanFrame;
 use super::layout::{Field, Layout, layout_for};
@@ -36,9 +36,11 @@ pub struct TypedCodec {
 }
 
 impl TypedCodec {
-    /// Reads and compiles a DBC file.
+    /// Reads and compiles a DBC file; every error names the file.
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self, DbcLoadError> {
-        Self::new(CanDatabase::from_file(path)?)
+        let path = path.as_ref();
+        let text = read_dbc(path)?;
+        Self::from_dbc_str(&text).map_err(|e| in_file(path, e))
     }
 
     /// Compiles DBC text.
@@ -46,7 +48,10 @@ impl TypedCodec {
         Self::new(CanDatabase::from_dbc_str(text)?)
     }
 
-    /// Works out every role message's fields; fails if a role's signal is missing or has the wrong unit.
+    /// Works out every role message's fields; fails if a role's signal is missing or has the
+    /// wrong unit, or if the DBC lacks what the daemon needs: an `accel` message, a
+    /// `node_status` message for each node with one, and a speed (`wheel_speed` or
+    /// `gnss_velocity`).
     pub fn new(db: CanDatabase) -> Result<Self, DbcLoadError> {
         let mut layouts = Vec::with_capacity(db.messages().len());
         let mut accel_by = HashMap::new();
@@ -84,6 +89,23 @@ impl TypedCodec {
                 Layout::None => {}
             }
             layouts.push(layout);
+        }
+        let missing = |what: String| Err(DbcLoadError::MissingMessage { what });
+        if accel_by.is_empty() {
+            return missing("message with DrivebyRole accel (accelerometer samples)".to_owned());
+        }
+        let mut nodes: Vec<u8> = accel_by.keys().map(|k| k.0).collect();
+        nodes.sort_unstable();
+        if let Some(n) = nodes.iter().find(|n| !status_by.contains_key(n)) {
+            return missing(format!(
+                "message with DrivebyRole node_status for node {n} (it has accel messages)"
+            ));
+        }
+        if !single_by.contains_key("wheel_speed") && !single_by.contains_key("gnss_velocity") {
+            return missing(
+                "message with DrivebyRole wheel_speed or gnss_velocity (a vehicle speed)"
+                    .to_owned(),
+            );
         }
         Ok(Self {
             db,
