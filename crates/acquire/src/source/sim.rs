@@ -7,6 +7,10 @@
 //! CCVS wheel-speed frame; every second a status frame per node. The front trailer axle's
 //! position x along the route maps to the antenna at `x + gnss_antenna.forward_m` on the
 //! straight line through the first bridge of bridges.toml.
+//!
+//! Every crossing runs on past the bridge for at least [`run_on_s`], so that the processor sees
+//! the rear axle leave and receives its whole analysis window, even for the last crossing of
+//! a run (after which the source ends).
 
 use std::collections::VecDeque;
 
@@ -26,6 +30,18 @@ use crate::error::SourceError;
 pub const SAMPLE_PERIOD_NS: u64 = 1_000_000;
 /// Largest acceleration the DBC's 16-bit signal carries, m/s².
 const ACCEL_LIMIT_MPS2: f64 = 32.767;
+/// Slack after the processor's window for the frames it waits on: GNSS and wheel speed come
+/// every 100 ms, node status every second.
+const SLOWEST_PERIOD_S: f64 = 1.0;
+
+/// How long the simulated trailer drives on after its rear axle leaves the deck, s. The
+/// processor learns of that exit from the next speed or GNSS sample (100 ms later at most) and
+/// closes the analysis window `margin_after_s` after it (the default of wire's process
+/// config) once every stream covers it; a stream that ends sooner leaves the crossing "ended"
+/// with no samples. So: the margin plus the slowest periodic frame.
+pub fn run_on_s() -> f64 {
+    driveby_wire::config::AnalysisConfig::default().margin_after_s + SLOWEST_PERIOD_S
+}
 
 /// One crossing to simulate: a scenario and, for a CSV road, the profile's text.
 #[derive(Debug, Clone)]
@@ -270,8 +286,9 @@ fn simulate(
     bridge: &BridgeEntry,
     t0_ns: u64,
 ) -> Result<(Segment, SimTruthMsg), SourceError> {
-    let sim = c
-        .scenario
+    let mut scenario = c.scenario.clone();
+    scenario.solver.tail_s = scenario.solver.tail_s.max(run_on_s());
+    let sim = scenario
         .simulate(c.road_csv.as_deref())
         .map_err(|e| SourceError::Sim(e.to_string()))?;
     let cr = &sim.crossing;

@@ -248,6 +248,8 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
         counter_gaps = c.counter_gaps,
         unknown_ids = c.unknown_ids,
         bad_lengths = c.bad_lengths,
+        frames_durable = summary.record.frames_durable,
+        recordings_deleted = summary.record.files_deleted,
         stopped_by_signal = summary.stopped,
         files = ?summary.files,
         "acquisition finished"
