@@ -3,9 +3,7 @@
 mod bridge_args;
 mod cmd;
 mod crossing_csv;
-mod detection;
 mod plot_style;
-mod study;
 
 use std::process::ExitCode;
 
@@ -43,7 +41,8 @@ enum Command {
     /// A bridge's crossing history from the results store, with trend and PSD plots.
     Report(cmd::report::ReportArgs),
     /// Run a simulation study and write its figures and report.
-    Study(study::StudyArgs),
+    #[cfg(feature = "studies")]
+    Study(driveby_study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -58,7 +57,8 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cmd::analyze::run(&args),
         Command::Replay(args) => cmd::replay::run(&args),
         Command::Report(args) => cmd::report::run(&args),
-        Command::Study(args) => study::run(&args),
+        #[cfg(feature = "studies")]
+        Command::Study(args) => driveby_study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,6 @@
 //! The study's PNG figures: ROC curves of the headline comparison, detection rate against the
 //! number of crossings, and crossings needed per case and state. Text uses the DejaVu Sans
-//! font shipped in `crates/driveby/assets/` through plotters' pure-Rust `ab_glyph` renderer.
+//! font shipped in `crates/study/assets/` through plotters' pure-Rust `ab_glyph` renderer.
 //! Log axes are drawn as linear axes of log10 values with tick labels showing the values.
 
 use std::path::Path;

@@ -144,7 +144,7 @@ pub fn notes(study: &Study, plan: &Plan) -> String {
     let _ = writeln!(
         s,
         "- **Contact-point conversion did not help.** The reconstruction itself is right (tests \
-         `crates/driveby/tests/detection_contact.rs`, `crates/dsp/tests/contact_excitation.rs`), \
+         `crates/study/tests/detection_contact.rs`, `crates/dsp/tests/contact_excitation.rs`), \
          but it is one linear filter applied to both axles: at each frequency it scales the \
          bridge part, the mismatch residual and the noise alike, so it cannot raise the \
          signal-to-nuisance ratio at f1; it only flattens the trailer's hop resonance elsewhere, \

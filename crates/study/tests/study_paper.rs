@@ -1,11 +1,11 @@
-//! Runs `driveby study paper --quick` as a user would and checks what it writes: the structure
-//! of summary.json, valid PNGs, the held / not held lines of REPORT.md, and two physical
+//! Runs the paper study in `--quick` mode (what `driveby study paper --quick` runs) and checks
+//! what it writes: the structure of summary.json, valid PNGs, the held / not held lines of REPORT.md, and two physical
 //! results (the quarter pair's difference peak falls with damping at the bridge frequency's
 //! bin; the truck-trailer's sits within one bin of 5.86 Hz at 20 m/s).
 
 use std::path::PathBuf;
-use std::process::Command;
 
+use driveby_study::paper::{PaperArgs, run};
 use serde_json::Value;
 
 fn out_dir() -> PathBuf {
@@ -35,12 +35,13 @@ fn peaks(e: &Value, key: &str) -> Vec<f64> {
 #[test]
 fn quick_paper_study_writes_a_consistent_report() {
     let out = out_dir();
-    let status = Command::new(env!("CARGO_BIN_EXE_driveby"))
-        .args(["study", "paper", "--quick", "--jobs", "2", "--out"])
-        .arg(&out)
-        .status()
-        .expect("run driveby");
-    assert!(status.success(), "driveby study paper --quick failed");
+    run(&PaperArgs {
+        out: out.clone(),
+        seed: 1,
+        quick: true,
+        jobs: 2,
+    })
+    .expect("the quick paper study");
 
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     let summary: Value = serde_json::from_str(&text).expect("valid JSON");

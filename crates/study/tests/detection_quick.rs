@@ -1,12 +1,8 @@
 //! The detection study end to end in `--quick` mode (seconds): every output is written, the
 //! JSON carries the headline in the agreed shape, and the same seed gives the same numbers.
-//! The full study is the command itself: `driveby study detection --out DIR` (minutes).
+//! The full study is `driveby study detection --out DIR` (minutes).
 
-#[allow(dead_code)]
-#[path = "../src/detection/mod.rs"]
-mod detection;
-#[path = "../src/plot_style.rs"]
-mod plot_style;
+use driveby_study::detection;
 
 use std::path::PathBuf;
 

@@ -1,6 +1,5 @@
-//! `driveby study`: simulation studies. `driveby study paper --out DIR` reproduces the paper's
-//! experiments (figures 3-16, tables 2-3) with the simulator and the signal chain, and writes
-//! `summary.json`, one PNG per figure and `REPORT.md` (each claim of the paper, held or not).
+//! `driveby study paper --out DIR`: reproduces the paper's experiments (figures 3-16, tables
+//! 2-3) with the simulator and the signal chain, and writes `summary.json`, one PNG per figure and `REPORT.md` (each claim of the paper, held or not).
 //!
 //! Data flow: [`cases`] plans the crossings, [`run`] simulates them in parallel
 //! ([`simulate`] + [`analysis`] per case), [`grouping`] groups the outputs into the paper's
@@ -26,42 +25,23 @@ mod simulate;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use clap::Args;
+use anyhow::{Context, Result};
 
-/// Arguments of `driveby study`.
-#[derive(Args, Debug)]
-pub struct StudyArgs {
-    /// Which study: `paper` (the drive-by damping paper's experiments) or `detection` (how many
-    /// crossings it takes to detect a damping change).
-    pub name: String,
+/// What the paper study needs from the command line.
+#[derive(Debug, Clone)]
+pub struct PaperArgs {
     /// Output folder (created if missing).
-    #[arg(long, default_value = "study-out")]
     pub out: PathBuf,
     /// Seed of the road profiles, noise and fleet.
-    #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// A thinned study (few damping levels, short approaches, 3 fleet members) for tests.
-    #[arg(long)]
     pub quick: bool,
     /// Worker threads; 0 uses every core.
-    #[arg(long, default_value_t = 0)]
     pub jobs: usize,
 }
 
-/// Runs the named study.
-pub fn run(args: &StudyArgs) -> Result<()> {
-    match args.name.as_str() {
-        "paper" => {}
-        "detection" => {
-            return crate::detection::run(&crate::detection::DetectionArgs {
-                out: args.out.clone(),
-                seed: args.seed,
-                quick: args.quick,
-            });
-        }
-        other => bail!("unknown study `{other}`; available: paper, detection"),
-    }
+/// Runs the paper study and writes its outputs.
+pub fn run(args: &PaperArgs) -> Result<()> {
     let start = Instant::now();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating the output folder {}", args.out.display()))?;
