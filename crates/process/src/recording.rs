@@ -1,11 +1,14 @@
 //! Offline input: reads an MCAP recording written in the `wire::topics` format and feeds its
-//! messages, in file order, to a [`Processor`]. A truncated file is read up to its last good
-//! message; the summary says where it stopped.
+//! messages, in file order, to a [`Processor`]. The file is streamed through wire's hardened
+//! reader ([`driveby_wire::mcap_read`]), never loaded whole. A damaged or truncated file is read
+//! as far as it can be (every message before the damage, and every later chunk that validates);
+//! the summary says where it was damaged and how often.
 
+use std::io::{Cursor, Read, Seek};
 use std::path::Path;
 
+use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
 use driveby_wire::topics::{self, GnssFixMsg, SimTruthMsg, TrailerAccelMsg, VehicleSpeedMsg};
-use mcap::read::{MessageStream, Options};
 
 use crate::detector::Fix;
 use crate::error::{ProcessError, Result};
@@ -21,42 +24,78 @@ pub struct ReadSummary {
     pub bad_messages: u64,
     /// Log time of the last good message, ns.
     pub last_log_time_ns: Option<u64>,
-    /// Where and why reading stopped early, if it did.
+    /// Where and why the file was first found damaged, if it was.
     pub truncated: Option<String>,
+    /// Damaged records found (each reported by the reader with its byte offset).
+    pub corrupt_records: u64,
 }
 
 /// Feeds every message of the MCAP file `path` to `processor` (not finishing it, so several
 /// files can form one stream).
 pub fn feed_file(path: &Path, processor: &mut Processor) -> Result<ReadSummary> {
-    let bytes = std::fs::read(path).map_err(|source| ProcessError::Io {
-        what: format!("reading {}", path.display()),
-        source,
-    })?;
-    feed_bytes(&bytes, &path.display().to_string(), processor)
+    let reader = McapReader::open(path, ReadOptions::default()).map_err(open_error)?;
+    Ok(feed_reader(reader, processor))
 }
 
 /// As [`feed_file`], from bytes; `origin` names them in errors.
 pub fn feed_bytes(bytes: &[u8], origin: &str, processor: &mut Processor) -> Result<ReadSummary> {
-    let stream =
-        MessageStream::new_with_options(bytes, Options::IgnoreEndMagic.into()).map_err(|e| {
-            ProcessError::Recording {
-                path: origin.to_owned(),
-                what: format!("not an MCAP file: {e}"),
-            }
-        })?;
+    let reader =
+        McapReader::new(Cursor::new(bytes), origin, ReadOptions::default()).map_err(open_error)?;
+    Ok(feed_reader(reader, processor))
+}
+
+fn open_error(e: McapReadError) -> ProcessError {
+    match e {
+        McapReadError::NotMcap { origin } => ProcessError::Recording {
+            path: origin,
+            what: "not an MCAP file (no MCAP magic at byte 0)".to_owned(),
+        },
+        McapReadError::Io { origin, source, .. } => ProcessError::Io {
+            what: format!("reading {origin}"),
+            source,
+        },
+        McapReadError::Corrupt {
+            origin,
+            offset,
+            what,
+        } => ProcessError::Recording {
+            path: origin,
+            what: format!("byte {offset}: {what}"),
+        },
+    }
+}
+
+/// Feeds what `reader` yields to `processor`: messages through [`feed_message`], damage into
+/// the summary. Never fails: a damaged file is a summary, not an error.
+pub fn feed_reader<R: Read + Seek>(
+    reader: McapReader<R>,
+    processor: &mut Processor,
+) -> ReadSummary {
     let mut summary = ReadSummary::default();
-    for item in stream {
+    let origin = reader.origin().to_owned();
+    for item in reader {
         let msg = match item {
-            Ok(m) => m,
+            Ok(McapItem::Message(m)) => m,
+            Ok(McapItem::Metadata(_)) => continue,
             Err(e) => {
-                summary.truncated = Some(format!(
-                    "{origin}: unreadable after message {} (last log time {} ns): {e}",
-                    summary.messages,
-                    summary
-                        .last_log_time_ns
-                        .map_or_else(|| "none".to_owned(), |t| t.to_string())
-                ));
-                break;
+                summary.corrupt_records += 1;
+                tracing::warn!(error = %e, "damaged recording");
+                if summary.truncated.is_none() {
+                    let what = match e {
+                        McapReadError::Corrupt { offset, what, .. } => {
+                            format!("byte {offset}: {what}")
+                        }
+                        other => other.to_string(),
+                    };
+                    summary.truncated = Some(format!(
+                        "{origin}: unreadable after message {} (last log time {} ns): {what}",
+                        summary.messages,
+                        summary
+                            .last_log_time_ns
+                            .map_or_else(|| "none".to_owned(), |t| t.to_string())
+                    ));
+                }
+                continue;
             }
         };
         summary.messages += 1;
@@ -65,7 +104,7 @@ pub fn feed_bytes(bytes: &[u8], origin: &str, processor: &mut Processor) -> Resu
             summary.bad_messages += 1;
         }
     }
-    Ok(summary)
+    summary
 }
 
 /// Decodes one JSON message of `topic` and feeds it; `false` if it did not decode.
