@@ -223,6 +223,7 @@ impl Loop<'_> {
             // Received above; durable here: only frames in fdatasync'd chunks.
             let c = r.counters();
             tracing::info!(
+                t_ns = m.t_ns,
                 frames_recorded = c.frames_written,
                 frames_durable = c.frames_durable,
                 messages_durable = c.messages_durable,

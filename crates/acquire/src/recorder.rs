@@ -26,6 +26,9 @@ use crate::health::RecordCounters;
 use crate::retention::{self, Retention};
 use crate::utc::utc_stamp;
 
+/// How recording files are named: `PREFIX-UTC-NNN.mcap`.
+const PREFIX: &str = "driveby";
+
 /// Recorder settings in plain units (acquire.toml's `[record]` converts into this).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecorderOptions {
@@ -131,10 +134,11 @@ impl Recorder {
             path: dir.to_owned(),
             source: e,
         })?;
+        remove_parts(dir, PREFIX);
         Ok(Self::new(
             Target::Dir {
                 dir: dir.to_owned(),
-                prefix: "driveby".to_owned(),
+                prefix: PREFIX.to_owned(),
             },
             opts,
             source,
@@ -221,7 +225,10 @@ impl Recorder {
             path: path.clone(),
             source,
         };
-        let file = File::create(&path).map_err(create_err)?;
+        // Written under a temporary name until its header is on disk: a kill during creation
+        // leaves no file, or a valid one, never a torn header under the recording's name.
+        let part = part_path(&path);
+        let file = File::create(&part).map_err(create_err)?;
         let sync = file.try_clone().map_err(create_err)?;
         let size = Rc::new(Cell::new(0));
         let sink = Counting {
@@ -266,6 +273,7 @@ impl Recorder {
         // the first message: an early kill leaves a valid, empty recording.
         writer.flush().map_err(write_err)?;
         sync.sync_data().map_err(|e| write_err(e.into()))?;
+        std::fs::rename(&part, &path).map_err(create_err)?;
         sync_dir(&path).map_err(|e| write_err(e.into()))?;
         tracing::info!(path = %path.display(), "recording to a new file");
         self.files.push(path.clone());
@@ -420,6 +428,28 @@ impl Recorder {
 fn add_channel(writer: &mut mcap::Writer<Counting>, topic: &Topic) -> mcap::McapResult<u16> {
     let schema = writer.add_schema(topic.schema_name, SCHEMA_ENCODING, topic.schema.as_bytes())?;
     writer.add_channel(schema, topic.name, MESSAGE_ENCODING, &BTreeMap::new())
+}
+
+/// Removes what a recorder killed while creating a file left (`PREFIX-*.mcap.part`: a header at
+/// most, never a message).
+fn remove_parts(dir: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with(prefix) && name.ends_with(".mcap.part") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The name a file has until its header is on disk.
+fn part_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".part");
+    path.with_file_name(name)
 }
 
 /// fsyncs the folder holding `path`, so the new file's name survives a power cut.
