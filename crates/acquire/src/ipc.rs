@@ -25,14 +25,10 @@ use crate::error::IpcError;
 /// The service openers every driveby port shares.
 pub use driveby_wire::ipc_services::{open_event, open_pubsub};
 
-/// Creates an iceoryx2 node that leaves signal handling to the daemon.
-pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
-    let node_name = NodeName::new(name).map_err(|e| IpcError::new("node", name, e))?;
-    NodeBuilder::new()
-        .name(&node_name)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| IpcError::new("node", name, e))
+/// Creates an iceoryx2 node in `ice`'s root and prefix that leaves signal handling to the
+/// daemon.
+pub fn create_node(name: &str, ice: &Iceoryx2Config) -> Result<Node<ipc::Service>, IpcError> {
+    driveby_wire::ipc_services::create_node(name, ice, SignalHandlingMode::Disabled)
 }
 
 struct Stream<T: Debug + ZeroCopySend + 'static> {
@@ -98,7 +94,7 @@ pub struct IpcPublisher {
 impl IpcPublisher {
     /// Opens every service of `cfg`.
     pub fn open(cfg: &Iceoryx2Config) -> Result<Self, IpcError> {
-        let node = create_node(&cfg.node_name)?;
+        let node = create_node(&cfg.node_name, cfg)?;
         let overruns = Arc::new(AtomicU64::new(0));
         Ok(Self {
             accel: Stream::open(&node, &cfg.accel, &overruns)?,

@@ -34,7 +34,7 @@ fn unique_config() -> Iceoryx2Config {
 fn publisher_to_subscriber_through_iceoryx2() {
     let cfg = unique_config();
     // The subscriber side, as driveby process would set it up.
-    let node = create_node("test-subscriber").expect("node");
+    let node = create_node("test-subscriber", &cfg).expect("node");
     let accel_service = open_pubsub::<AccelBatch>(&node, &cfg.accel).expect("accel service");
     let accel_sub = accel_service
         .subscriber_builder()

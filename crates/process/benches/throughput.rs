@@ -211,7 +211,7 @@ fn live_real_rate(
     let (bridges, trailer, cfg2) = (bridges.to_vec(), trailer.clone(), cfg.clone());
     let seconds = route.seconds();
     let processing = std::thread::spawn(move || {
-        let node = live::create_node("driveby-process-bench").expect("node");
+        let node = live::create_node("driveby-process-bench", &ice2).expect("node");
         let mut p = Processor::new(&bridges, &trailer, &cfg2);
         let mut hooks = Hooks {
             done: done2,

@@ -5,7 +5,9 @@
 //!
 //! When no input arrives for `stale_after_s` (the daemon stopped or restarted), the ports are
 //! dropped and re-opened with `open_or_create`, so the processor re-attaches to a restarted
-//! daemon; crossings in flight end as data gaps and the gap is reported.
+//! daemon; crossings in flight end as data gaps and the gap is reported. While no sample has
+//! come since the ports opened (no daemon yet, or one on other services), a warning naming the
+//! services waited on is logged after `stale_after_s` and then every [`NO_INPUT_REPEAT`].
 
 use std::time::{Duration, Instant};
 
@@ -24,6 +26,9 @@ use crate::processor::{Output, Processor};
 use crate::report::CrossingReport;
 
 type Svc = ipc::Service;
+
+/// How often the "no samples yet" warning repeats after its first time.
+pub const NO_INPUT_REPEAT: Duration = Duration::from_secs(60);
 
 /// Counters of the live loop.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -155,13 +160,14 @@ impl ReportPublisher {
     }
 }
 
-/// Creates the processor's iceoryx2 node.
-pub fn create_node(name: &str) -> Result<Node<Svc>> {
-    let name = NodeName::new(name).map_err(|e| ProcessError::ipc("node name", e))?;
-    NodeBuilder::new()
-        .name(&name)
-        .create::<Svc>()
-        .map_err(|e| ProcessError::ipc("creating the node", e))
+/// Creates the processor's iceoryx2 node in `ice`'s root and prefix.
+pub fn create_node(name: &str, ice: &Iceoryx2Config) -> Result<Node<Svc>> {
+    driveby_wire::ipc_services::create_node(
+        name,
+        ice,
+        SignalHandlingMode::HandleTerminationRequests,
+    )
+    .map_err(|e| ProcessError::ipc("creating the node", e))
 }
 
 /// One received sample of any input service.
@@ -227,6 +233,8 @@ pub fn run(
         hooks.attached(&stats);
         let mut last_input = Instant::now();
         let mut had_input = false;
+        let attached_at = Instant::now();
+        let mut next_warning = attached_at + stale_after;
         loop {
             let run = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
@@ -280,6 +288,16 @@ pub fn run(
             if stats.accel_batches + stats.gnss_fixes + stats.speed_samples > before {
                 last_input = Instant::now();
                 had_input = true;
+            } else if !had_input && Instant::now() >= next_warning {
+                tracing::warn!(
+                    waited_s = attached_at.elapsed().as_secs_f64(),
+                    accel = %services.accel.service,
+                    gnss = %services.gnss.service,
+                    speed = %services.speed.service,
+                    "no samples from the acquisition daemon yet: waiting on its iceoryx2 services \
+                     (is `driveby acquire` running, with the same iceoryx2.toml?)"
+                );
+                next_warning = Instant::now() + NO_INPUT_REPEAT;
             } else if had_input && last_input.elapsed() > stale_after {
                 stats.input_gaps += 1;
                 processor.interrupt();

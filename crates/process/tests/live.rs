@@ -67,7 +67,7 @@ fn live_report_equals_offline_report() {
         .expect("offline report");
 
     let (ice, rep) = unique_services("live");
-    let node = live::create_node("driveby-process-test").expect("node");
+    let node = live::create_node("driveby-process-test", &ice).expect("node");
     let publisher = ReportPublisher::open(&node, &rep).expect("report service");
     // A subscriber on /crossing/report, as a dashboard would have.
     let report_sub = node

@@ -267,7 +267,7 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
     );
     let writer = StoreWriter::spawn(&db, config.store.queue)
         .with_context(|| format!("starting the store writer on {}", db.display()))?;
-    let node = live::create_node(&config.service.node_name).context("iceoryx2 node")?;
+    let node = live::create_node(&config.service.node_name, &ice).context("iceoryx2 node")?;
     let publisher = ReportPublisher::open(&node, &config.service).context("report service")?;
     let mut hooks = Hooks {
         publisher,

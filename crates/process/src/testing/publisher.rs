@@ -48,10 +48,12 @@ pub struct SimPublisher {
 impl SimPublisher {
     /// A node named `node_name` publishing on the services of `ice`.
     pub fn new(ice: &Iceoryx2Config, node_name: &str) -> Self {
-        let node = NodeBuilder::new()
-            .name(&NodeName::new(node_name).expect("node name"))
-            .create::<Svc>()
-            .expect("node");
+        let node = driveby_wire::ipc_services::create_node(
+            node_name,
+            ice,
+            SignalHandlingMode::HandleTerminationRequests,
+        )
+        .expect("node");
         Self {
             accel: Port::open(&node, &ice.accel),
             gnss: Port::open(&node, &ice.gnss),

@@ -2,7 +2,7 @@
 //! with the buffer sizes each needs. Each publish-subscribe service has a paired event service,
 //! because an iceoryx2 WaitSet wakes on a Listener, not on a Subscriber.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -14,6 +14,16 @@ use super::{Check, ConfigError, parse_toml, read};
 pub struct Iceoryx2Config {
     /// iceoryx2 node name of the publishing daemon.
     pub node_name: String,
+    /// Folder for iceoryx2's node and service files (absolute); iceoryx2's own default
+    /// (/tmp/iceoryx2) when absent. The systemd units use /run/driveby/iceoryx2, so that both
+    /// services can have a private /tmp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub root_path: Option<PathBuf>,
+    /// Prefix of every file iceoryx2 creates, in /dev/shm and under `root_path`; iceoryx2's own
+    /// default (`iox2_`) when absent. A different prefix is a separate iceoryx2 world on the same
+    /// machine (tests use one per run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prefix: Option<String>,
     /// Axle sample batches (`AccelBatch`).
     pub accel: ServiceConfig,
     /// GNSS fixes (`GnssFix`).
@@ -59,6 +69,8 @@ impl Default for Iceoryx2Config {
     fn default() -> Self {
         Self {
             node_name: "driveby-acquire".to_owned(),
+            root_path: None,
+            prefix: None,
             accel: ServiceConfig::new("driveby/trailer/accel", 512),
             gnss: ServiceConfig::new("driveby/gnss/fix", 128),
             speed: ServiceConfig::new("driveby/vehicle/speed", 128),
@@ -76,6 +88,22 @@ pub(crate) fn valid_name(name: &str) -> bool {
 }
 
 const NAME_RULE: &str = "1 to 255 characters from A-Z a-z 0-9 / _ - .";
+
+fn valid_prefix(prefix: &str) -> bool {
+    (1..=32).contains(&prefix.len())
+        && prefix
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"_-.".contains(&b))
+}
+
+fn valid_root(path: &Path) -> bool {
+    path.is_absolute()
+        && path.to_str().is_some_and(|s| {
+            s.len() <= 200
+                && s.bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b"/_-.".contains(&b))
+        })
+}
 
 impl Iceoryx2Config {
     /// Reads, parses and validates an iceoryx2.toml.
@@ -110,6 +138,22 @@ impl Iceoryx2Config {
             format!("\"{}\"", self.node_name),
             NAME_RULE,
         )?;
+        if let Some(root) = &self.root_path {
+            c.require(
+                valid_root(root),
+                "root_path",
+                format!("\"{}\"", root.display()),
+                "an absolute path of at most 200 characters from A-Z a-z 0-9 / _ - .",
+            )?;
+        }
+        if let Some(prefix) = &self.prefix {
+            c.require(
+                valid_prefix(prefix),
+                "prefix",
+                format!("\"{prefix}\""),
+                "1 to 32 characters from A-Z a-z 0-9 _ - .",
+            )?;
+        }
         let mut seen: Vec<&str> = Vec::new();
         for (table, s) in self.services() {
             for (field, name) in [("service", &s.service), ("event", &s.event)] {
