@@ -1,11 +1,16 @@
 //! The replay regression suite: every recording in replay/ against replay/manifest.toml.
 //!
 //! - Offline: `driveby analyze FILE --json` per file gives the expected number of crossings,
-//!   outcome, completeness and indicators within the manifest's tolerances, the truth damping
-//!   recorded in the file, and the physics the manifest names (peak PSD falling with damping).
+//!   outcome, completeness, quality flags and indicators within the manifest's tolerances, the
+//!   truth damping recorded in the file, and the physics the manifest names (peak PSD, band power
+//!   and the shipped damping indicator falling with damping, each read only from crossings whose
+//!   peak is a maximum inside the band, not on its edge).
+//! - Alarm: the shipped change alarm, with a baseline of the manifest's 2 % crossings, fires on
+//!   the damped file and not on the baseline's own crossings nor the undamped one.
 //! - Live: `driveby replay --to ipc` plays the files marked `live` into a running
 //!   `driveby process` (its own iceoryx2 service names, as in process_live.rs); its crossing
-//!   reports equal the offline ones within `live_rel`.
+//!   reports (indicators, damping indicator, quality flags) equal the offline ones within
+//!   `live_rel`.
 
 use std::collections::BTreeMap;
 use std::io::BufRead;
@@ -24,7 +29,19 @@ use serde_json::Value;
 struct Manifest {
     tolerance: Tolerance,
     physics: Vec<Physics>,
+    alarm: Alarm,
     recording: Vec<Recording>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Alarm {
+    what: String,
+    crossings: usize,
+    sliding: usize,
+    false_alarm_rate: f64,
+    baseline: Vec<String>,
+    alarms: Vec<String>,
+    quiet: Vec<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -77,6 +94,12 @@ struct Crossing {
     peak_freq_hz: f64,
     peak_psd: f64,
     band_power: f64,
+    /// The highest bin in the band is on its edge (then flagged, and no damping indicator).
+    peak_at_band_edge: bool,
+    flags: Vec<String>,
+    /// The damping indicator's value, when there is one.
+    #[serde(default)]
+    damping: Option<f64>,
 }
 
 fn root() -> PathBuf {
@@ -89,10 +112,27 @@ fn manifest() -> Manifest {
     toml::from_str(&text).unwrap_or_else(|e| panic!("replay/manifest.toml: {e}"))
 }
 
+/// The number at `key`, a dotted path (`damping.value`).
 fn num(v: &Value, key: &str) -> f64 {
-    v[key]
+    key.split('.')
+        .fold(v, |v, k| &v[k])
         .as_f64()
         .unwrap_or_else(|| panic!("no number {key} in {v}"))
+}
+
+fn flags(r: &Value) -> Vec<String> {
+    r["quality"]["flags"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|f| f.as_str().map(str::to_owned))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn at_band_edge(r: &Value) -> bool {
+    r["indicators"]["peak_at_band_edge"] == true
 }
 
 fn rel_close(a: f64, b: f64, rel: f64) -> bool {
@@ -101,12 +141,20 @@ fn rel_close(a: f64, b: f64, rel: f64) -> bool {
 
 /// `driveby analyze FILE --json`: its reports and whether it exited 0.
 fn analyze(file: &str) -> (Vec<Value>, bool) {
-    let out = Command::new(env!("CARGO_BIN_EXE_driveby"))
-        .arg("analyze")
-        .arg(root().join("replay").join(file))
-        .arg("--json")
-        .output()
-        .expect("run driveby analyze");
+    analyze_stream(&[file], None)
+}
+
+/// `driveby analyze FILES... --json [--config CONFIG]`, the files as one stream.
+fn analyze_stream(files: &[&str], config: Option<&Path>) -> (Vec<Value>, bool) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_driveby"));
+    cmd.arg("analyze")
+        .args(files.iter().map(|f| root().join("replay").join(f)))
+        .arg("--json");
+    if let Some(c) = config {
+        cmd.arg("--config").arg(c);
+    }
+    let out = cmd.output().expect("run driveby analyze");
+    let file = files.join(" ");
     let reports = String::from_utf8_lossy(&out.stdout)
         .lines()
         .filter(|l| !l.trim().is_empty())
@@ -119,14 +167,19 @@ fn analyze(file: &str) -> (Vec<Value>, bool) {
 fn as_manifest(r: &Value) -> String {
     format!(
         "bridge_id = {}\ncomplete = {}\noutcome = {}\nspeed_mps = {:?}\npeak_freq_hz = {:?}\n\
-         peak_psd = {:?}\nband_power = {:?}",
+         peak_psd = {:?}\nband_power = {:?}\npeak_at_band_edge = {}\nflags = {:?}{}",
         r["bridge_id"],
         r["complete"],
         r["outcome"],
         num(r, "speed_mps"),
         num(r, "peak_freq_hz"),
         num(r, "peak_psd"),
-        num(r, "band_power")
+        num(r, "band_power"),
+        at_band_edge(r),
+        flags(r),
+        r["damping"]["value"]
+            .as_f64()
+            .map_or(String::new(), |d| format!("\ndamping = {d:?}"))
     )
 }
 
@@ -151,6 +204,19 @@ fn check_crossing(rec: &Recording, e: &Crossing, r: &Value, tol: &Tolerance) -> 
     want(
         (num(r, "speed_mps") - e.speed_mps).abs() <= tol.speed_abs_mps,
         "speed_mps".into(),
+    );
+    want(
+        at_band_edge(r) == e.peak_at_band_edge,
+        "peak_at_band_edge".into(),
+    );
+    want(flags(r) == e.flags, "quality flags".into());
+    let damping = r["damping"]["value"].as_f64();
+    want(
+        match (damping, e.damping) {
+            (Some(a), Some(b)) => rel_close(a, b, tol.rel),
+            (a, b) => a.is_none() && b.is_none(),
+        },
+        "damping".into(),
     );
     let truth_damping = r["truth_damping"].as_f64();
     want(
@@ -210,21 +276,28 @@ fn corpus_matches_manifest_offline_and_live() {
         offline.insert(rec.file.clone(), reports);
     }
     for p in &m.physics {
-        let values: Vec<f64> = p
-            .decreasing
-            .iter()
-            .map(|f| {
-                let r = offline
-                    .get(f)
-                    .and_then(|v| v.first())
-                    .unwrap_or_else(|| panic!("physics check names {f}: no crossing"));
-                num(r, &p.indicator)
-            })
-            .collect();
+        let mut values = Vec::new();
+        for f in &p.decreasing {
+            let r = offline
+                .get(f)
+                .and_then(|v| v.first())
+                .unwrap_or_else(|| panic!("physics check names {f}: no crossing"));
+            // A peak on the band's edge is not the bridge's: it cannot show the bridge's physics.
+            if at_band_edge(r) || !flags(r).is_empty() {
+                failures.push(format!(
+                    "physics: {}: {f} has its peak on the band's edge or quality flags {:?}",
+                    p.what,
+                    flags(r)
+                ));
+                continue;
+            }
+            values.push(num(r, &p.indicator));
+        }
         if !values.windows(2).all(|w| w[0] > w[1]) {
             failures.push(format!("physics: {} fails: {values:?}", p.what));
         }
     }
+    failures.extend(check_alarm(&m.alarm));
     eprintln!(
         "offline: {} recordings in {:.1} s",
         m.recording.len(),
@@ -248,6 +321,17 @@ fn corpus_matches_manifest_offline_and_live() {
         for key in ["bridge_id", "complete", "outcome"] {
             assert_eq!(on[key], off[key], "{file}: live {key}: {on}");
         }
+        assert_eq!(flags(on), flags(off), "{file}: live quality flags");
+        match (
+            on["damping"]["value"].as_f64(),
+            off["damping"]["value"].as_f64(),
+        ) {
+            (Some(a), Some(b)) => assert!(
+                rel_close(a, b, tol.live_rel),
+                "{file}: live damping {a} against offline {b}"
+            ),
+            (a, b) => assert_eq!(a, b, "{file}: live damping"),
+        }
         for key in ["peak_psd", "band_power", "peak_freq_hz", "speed_mps"] {
             let (a, b) = (num(on, key), num(off, key));
             assert!(
@@ -262,6 +346,47 @@ fn corpus_matches_manifest_offline_and_live() {
         live.len(),
         live_started.elapsed().as_secs_f64()
     );
+}
+
+/// The shipped change alarm on the corpus: each file of `alarms` and `quiet`, analysed after the
+/// `baseline` files in one stream with the alarm's baseline settings, is the first crossing
+/// compared; it must alarm (or not).
+fn check_alarm(a: &Alarm) -> Vec<String> {
+    let dir = scratch("replay-alarm");
+    let config = dir.join("process.toml");
+    let text = format!(
+        "[baseline]\ncrossings = {}\nsliding = {}\nfalse_alarm_rate = {}\n",
+        a.crossings, a.sliding, a.false_alarm_rate
+    );
+    std::fs::write(&config, text).expect("write process.toml");
+    let mut failures = Vec::new();
+    let cases = a.alarms.iter().map(|f| (f, true));
+    for (file, want) in cases.chain(a.quiet.iter().map(|f| (f, false))) {
+        let mut files: Vec<&str> = a.baseline.iter().map(String::as_str).collect();
+        files.push(file);
+        let (reports, _) = analyze_stream(&files, Some(&config));
+        let learned = reports[..reports.len().saturating_sub(1)]
+            .iter()
+            .all(|r| r["change"].is_null() && r["quality"]["flags"] == serde_json::json!([]));
+        let change = reports.last().map(|r| &r["change"]);
+        let warning = change.and_then(|c| c["warning"].as_bool());
+        eprintln!(
+            "alarm: {file} after the baseline: statistic {:?}, threshold {:?}, warning {warning:?}",
+            change.and_then(|c| c["statistic"].as_f64()),
+            change.and_then(|c| c["threshold"].as_f64()),
+        );
+        if reports.len() != files.len() || !learned || warning != Some(want) {
+            failures.push(format!(
+                "alarm: {}: {file} after the baseline: {} reports (want {}), clean baseline \
+                 {learned}, warning {warning:?} (want {want})",
+                a.what,
+                reports.len(),
+                files.len()
+            ));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    failures
 }
 
 /// A scratch folder with iceoryx2.toml (names unique to this test), process.toml for the

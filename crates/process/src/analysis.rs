@@ -2,15 +2,23 @@
 //! [`CrossingReport`]: common grid, speed-derived alignment (variable speed supported),
 //! difference PSD, indicators, the damping indicator the baselines compare (crate::damping) and
 //! quality flags. Live and offline paths both call [`analyze_crossing`].
+//!
+//! The band the peak is searched in comes from the bridge's expected f1 and the trailer's own
+//! resonances (driveby_wire::config::BridgeEntry::analysis_band). A difference-PSD peak on the
+//! band's edge is no maximum inside the band: the crossing is flagged `peak_at_band_edge` and
+//! gets no damping indicator (nor does one whose on-deck spectrum cuts a slope at the edge,
+//! crate::damping::on_deck_peak).
 
 use driveby_dsp::align::{
     SincInterpolator, align_by_distance, distance_from_speed_samples, resample_to_grid,
 };
 use driveby_dsp::indicators::{Band, IndicatorOptions, indicators};
 use driveby_dsp::psd::{PeriodogramOptions, PsdEngine, Spectrum, WelchOptions};
-use driveby_wire::config::{AnalysisConfig, BridgeEntry, PsdMethod, VehicleConfig};
+use driveby_wire::config::{
+    AnalysisConfig, BridgeEntry, PsdMethod, TrailerResonances, VehicleConfig,
+};
 
-use crate::damping::{self, AlignedDifference};
+use crate::damping::{self, AlignedDifference, OnDeckPeak};
 use crate::detector::{CrossingEvent, Outcome};
 use crate::error::{ProcessError, Result};
 use crate::report::{CrossingReport, PsdExcerpt, Quality, QualityFlag};
@@ -30,6 +38,8 @@ pub struct CrossingInput<'a> {
     pub axle_spacing_m: f64,
     /// The whole vehicle's axles, for the excitation-normalised damping indicator.
     pub vehicle: Option<&'a VehicleConfig>,
+    /// The trailer's own resonances, which the default analysis band keeps out.
+    pub resonances: Option<&'a TrailerResonances>,
     pub config: &'a AnalysisConfig,
 }
 
@@ -142,12 +152,10 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     };
     let diff_psd = spectrum(&mut engine, &aligned.diff)?;
     let rear_psd = spectrum(&mut engine, &rear_g[valid])?;
-    let [lo, hi] = input.bridge.band().ok_or_else(|| {
-        ProcessError::Window(format!(
-            "bridge {} has neither band_hz nor expected_f1_hz",
-            input.bridge.id
-        ))
-    })?;
+    let [lo, hi] = input
+        .bridge
+        .analysis_band(input.resonances)
+        .map_err(|e| ProcessError::Window(e.to_string()))?;
     let band = Band::new(lo, hi)?;
     let ind = indicators(
         &diff_psd,
@@ -163,24 +171,46 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
         t0_ns: t0_ns + (valid_start as f64 * 1e9 / fs_hz).round() as u64,
         fs_hz,
     };
-    let damping = match input.vehicle {
-        None => Ok(damping::paper_peak(ind.peak_psd, aligned.diff.len())),
-        Some(vehicle) => ev_rear_on_deck(input.event)
-            .ok_or_else(|| {
-                ProcessError::Window("the rear axle's time on the deck is unknown".into())
-            })
-            .and_then(|rear_on_deck| {
-                damping::excitation_norm(
-                    aligned_diff,
-                    rear_on_deck,
-                    report.speed_mps,
-                    input.bridge,
-                    vehicle,
-                    band,
-                    &mut engine,
-                )
-            })
-            .map(Some),
+    let edge = |what: &str, f_hz: f64| {
+        ProcessError::Window(format!(
+            "the highest bin of {what} in the band [{lo:.3}, {hi:.3}] Hz is on its edge, at \
+             {f_hz:.3} Hz: no maximum inside the band (a slope, or a resonance beyond the edge \
+             such as the trailer's wheel hop), so not the bridge's peak"
+        ))
+    };
+    let mut at_band_edge = ind.peak_at_band_edge;
+    let damping = if at_band_edge {
+        Err(edge("the difference PSD", ind.peak_bin_freq_hz))
+    } else {
+        match input.vehicle {
+            None => Ok(damping::paper_peak(ind.peak_psd, aligned.diff.len())),
+            Some(vehicle) => ev_rear_on_deck(input.event)
+                .ok_or_else(|| {
+                    ProcessError::Window("the rear axle's time on the deck is unknown".into())
+                })
+                .and_then(|rear_on_deck| damping::on_deck(aligned_diff, rear_on_deck))
+                .and_then(|on_deck| {
+                    let (peak, slope) = damping::on_deck_peak(on_deck, fs_hz, band, &mut engine)?;
+                    if slope {
+                        at_band_edge = true;
+                        return Err(edge("the on-deck difference PSD", peak.bin_freq_hz));
+                    }
+                    let measured = OnDeckPeak {
+                        peak_psd: peak.bin_psd,
+                        samples: on_deck.len(),
+                        fs_hz,
+                    };
+                    damping::excitation_norm(
+                        measured,
+                        report.speed_mps,
+                        input.bridge,
+                        vehicle,
+                        band,
+                        &mut engine,
+                    )
+                })
+                .map(Some),
+        }
     };
     // A crossing whose damping indicator cannot be read keeps its other indicators; it just
     // cannot enter a baseline or a comparison.
@@ -221,6 +251,9 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
     }
     if extrapolated {
         flags.push(QualityFlag::SpeedExtrapolated);
+    }
+    if at_band_edge {
+        flags.push(QualityFlag::PeakAtBandEdge);
     }
     q.flags = flags;
     Ok(())

@@ -7,9 +7,14 @@
 //!
 //! Without the vehicle's axles in trailer.toml the indicator falls back to ln of the paper's
 //! peak PSD over the whole window.
+//!
+//! A peak on an edge of the band is no maximum inside it (on the demo trailer with the old 4-8 Hz
+//! band, the wheel hop), not the bridge: crate::analysis flags such a crossing and makes no
+//! indicator of it, so it enters no baseline and no comparison. On the short on-deck record
+//! only a band edge that cuts a slope is refused ([`on_deck_peak`]).
 
 use driveby_dsp::excitation::{ModeOne, MovingLoads, predicted_difference};
-use driveby_dsp::indicators::{Band, find_peak};
+use driveby_dsp::indicators::{Band, Peak, find_peak};
 use driveby_dsp::psd::{PeriodogramOptions, PsdEngine};
 use driveby_wire::config::{BridgeEntry, VehicleConfig};
 use serde::{Deserialize, Serialize};
@@ -91,23 +96,13 @@ pub struct AlignedDifference<'a> {
     pub fs_hz: f64,
 }
 
-/// The excitation-normalised indicator of a crossing at `speed_mps` whose rear sensor axle was
-/// on the deck over `rear_on_deck_ns` (entry, exit).
-pub fn excitation_norm(
-    aligned: AlignedDifference<'_>,
+/// The part of the aligned difference during which the rear sensor axle was on the deck
+/// (`rear_on_deck_ns`: entry, exit): the window the excitation-normalised indicator reads.
+pub fn on_deck<'a>(
+    aligned: AlignedDifference<'a>,
     rear_on_deck_ns: (u64, u64),
-    speed_mps: f64,
-    bridge: &BridgeEntry,
-    vehicle: &VehicleConfig,
-    band: Band,
-    engine: &mut PsdEngine,
-) -> Result<DampingIndicator> {
+) -> Result<&'a [f64]> {
     let AlignedDifference { diff, t0_ns, fs_hz } = aligned;
-    if !(speed_mps.is_finite() && speed_mps >= MIN_SPEED_MPS) {
-        return Err(ProcessError::Window(format!(
-            "mean speed {speed_mps} m/s is below {MIN_SPEED_MPS} m/s, too slow to predict"
-        )));
-    }
     // The window must hold the rear sensor's whole time on the deck: a clipped window would
     // read the peak over less than the prediction covers and bias the ratio.
     let end_ns = t0_ns + (diff.len() as f64 * 1e9 / fs_hz) as u64;
@@ -129,9 +124,68 @@ pub fn excitation_norm(
             MIN_DECK_SAMPLES
         )));
     }
-    let on_deck = &diff[first..last];
+    Ok(&diff[first..last])
+}
+
+/// The peak of the on-deck difference's PSD (the paper's periodogram) in `band`, and whether
+/// the band cuts a slope there: the highest bin is on the band's edge and its neighbour beyond
+/// the edge is at least as high, so the maximum lies outside. The on-deck record is short (at
+/// 20 m/s 0.75 s: bins 0.98 Hz apart, four in the demo band), so its highest bin is often an
+/// edge bin that is a true maximum; only a slope is refused.
+pub fn on_deck_peak(
+    on_deck: &[f64],
+    fs_hz: f64,
+    band: Band,
+    engine: &mut PsdEngine,
+) -> Result<(Peak, bool)> {
     let paper = PeriodogramOptions::paper();
-    let measured = find_peak(&engine.periodogram(on_deck, fs_hz, &paper)?, band)?.bin_psd;
+    let spectrum = engine.periodogram(on_deck, fs_hz, &paper)?;
+    let peak = find_peak(&spectrum, band)?;
+    let bins = band.bins(&spectrum)?;
+    let beyond = if peak.index == bins.start {
+        peak.index.checked_sub(1)
+    } else if peak.index + 1 == bins.end {
+        Some(peak.index + 1)
+    } else {
+        None
+    };
+    let slope = beyond
+        .and_then(|k| spectrum.density.get(k))
+        .is_some_and(|&d| d >= peak.bin_psd);
+    Ok((peak, slope))
+}
+
+/// What a crossing's on-deck difference ([`on_deck`]) measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnDeckPeak {
+    /// Highest bin of its PSD in the band ([`on_deck_peak`]), (m/s²)²/Hz.
+    pub peak_psd: f64,
+    /// Samples on the deck.
+    pub samples: usize,
+    pub fs_hz: f64,
+}
+
+/// The excitation-normalised indicator of a crossing at `speed_mps` whose on-deck difference
+/// measured `measured` in `band`.
+pub fn excitation_norm(
+    measured: OnDeckPeak,
+    speed_mps: f64,
+    bridge: &BridgeEntry,
+    vehicle: &VehicleConfig,
+    band: Band,
+    engine: &mut PsdEngine,
+) -> Result<DampingIndicator> {
+    if !(speed_mps.is_finite() && speed_mps >= MIN_SPEED_MPS) {
+        return Err(ProcessError::Window(format!(
+            "mean speed {speed_mps} m/s is below {MIN_SPEED_MPS} m/s, too slow to predict"
+        )));
+    }
+    let OnDeckPeak {
+        peak_psd: measured,
+        samples,
+        fs_hz,
+    } = measured;
+    let paper = PeriodogramOptions::paper();
     let f1_hz = bridge
         .expected_f1_hz
         .unwrap_or(0.5 * (band.lo_hz + band.hi_hz));
@@ -166,7 +220,7 @@ pub fn excitation_norm(
         value: (measured / predicted).ln(),
         peak_psd: measured,
         predicted_peak_psd: Some(predicted),
-        samples: on_deck.len(),
+        samples,
         expected_fall: (predicted / raised).ln(),
     })
 }

@@ -4,7 +4,9 @@
 //! files, so both produce the same reports from the same data.
 
 use driveby_wire::axle::Axle;
-use driveby_wire::config::{BridgeEntry, ProcessConfig, TrailerConfig, VehicleConfig};
+use driveby_wire::config::{
+    BridgeEntry, ProcessConfig, TrailerConfig, TrailerResonances, VehicleConfig,
+};
 
 use crate::analysis::{CrossingInput, analyze_crossing, window_ns};
 use crate::baseline::{BaselineSnapshot, Baselines, RestoreError};
@@ -31,6 +33,7 @@ pub struct Processor {
     bridges: Vec<BridgeEntry>,
     spacing_m: f64,
     vehicle: Option<VehicleConfig>,
+    resonances: Option<TrailerResonances>,
     antenna: driveby_wire::config::AntennaOffset,
     detector: CrossingDetector,
     front: AxleBuffer,
@@ -58,6 +61,7 @@ impl Processor {
             bridges: bridges.to_vec(),
             spacing_m: trailer.axle_spacing_m,
             vehicle: trailer.vehicle.clone(),
+            resonances: trailer.resonances,
             antenna: trailer.gnss_antenna,
             detector: CrossingDetector::new(
                 bridges,
@@ -271,6 +275,7 @@ impl Processor {
             bridge,
             axle_spacing_m: self.spacing_m,
             vehicle: self.vehicle.as_ref(),
+            resonances: self.resonances.as_ref(),
             config: &self.config.analysis,
         });
         report.truth = self

@@ -24,6 +24,10 @@ pub enum QualityFlag {
     Clipping,
     /// The speed track did not cover the window and was held at its ends.
     SpeedExtrapolated,
+    /// The difference PSD's highest bin in the band (over the window, or over the rear sensor's
+    /// time on the deck) is on the band's edge: a slope into a resonance outside the band (the
+    /// trailer's wheel hop, say), not the bridge's peak. No damping indicator is made of it.
+    PeakAtBandEdge,
 }
 
 /// Measurement quality of one crossing.

@@ -98,6 +98,7 @@ fn recording_matches_direct_feed_and_direct_call() {
         bridge: &bridge,
         axle_spacing_m: trailer.axle_spacing_m,
         vehicle: trailer.vehicle.as_ref(),
+        resonances: trailer.resonances.as_ref(),
         config: &cfg.analysis,
     });
     call.truth = r.truth.clone();

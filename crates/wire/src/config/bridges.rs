@@ -1,6 +1,10 @@
 //! bridges.toml: the monitored bridges (deck centreline ends, span, expected frequency and
 //! analysis band) and the flat-earth geometry that places a GNSS fix along a deck.
 //!
+//! The analysis band a crossing's peak is searched in comes from what the configs know: the
+//! bridge's expected f1 here and the trailer's own resonances in trailer.toml
+//! ([`BridgeEntry::analysis_band`]), so a trailer resonance is not taken for the bridge.
+//!
 //! Over a few hundred metres an equirectangular projection about the deck start is accurate to
 //! millimetres, which is all a crossing detector needs.
 
@@ -8,7 +12,48 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::trailer::TrailerResonances;
 use super::{Check, ConfigError, parse_toml, read};
+
+/// Half-width of the default band around the expected f1 where no trailer resonance is near,
+/// as a fraction of f1.
+pub const BAND_HALF_WIDTH: f64 = 0.4;
+
+/// The default band must reach at least this far on both sides of f1 (a fraction of f1): the
+/// bridge's frequency under a vehicle and over a year's temperatures moves by a few per cent,
+/// and the peak needs bins inside the band on both sides to be a maximum, not a slope.
+pub const MIN_BAND_HALF_WIDTH: f64 = 0.1;
+
+/// Why a bridge has no analysis band.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BandError {
+    #[error("bridge {bridge}: neither band_hz nor expected_f1_hz is set in bridges.toml")]
+    Unknown { bridge: String },
+    #[error(
+        "bridge {bridge}: band_hz [{lo_hz}, {hi_hz}] holds the trailer's {key} = {freq_hz} Hz \
+         (trailer.toml): a peak there is the trailer, not the bridge; narrow band_hz or remove \
+         it to use the default band around expected_f1_hz"
+    )]
+    HoldsTrailerResonance {
+        bridge: String,
+        lo_hz: f64,
+        hi_hz: f64,
+        key: &'static str,
+        freq_hz: f64,
+    },
+    #[error(
+        "bridge {bridge}: expected_f1_hz = {f1_hz} Hz is too close to the trailer's {key} = \
+         {freq_hz} Hz (trailer.toml) for a band of at least +-{min_percent} % that stays nearer \
+         the bridge than the trailer; set band_hz by hand or measure with another trailer"
+    )]
+    TrailerResonanceTooClose {
+        bridge: String,
+        f1_hz: f64,
+        key: &'static str,
+        freq_hz: f64,
+        min_percent: f64,
+    },
+}
 
 /// Mean Earth radius (IUGG), m.
 pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
@@ -96,10 +141,68 @@ impl BridgeEntry {
         }
     }
 
-    /// The analysis band: as configured, else +-40 % around the expected frequency.
+    /// The band without regard to the trailer: as configured, else +-40 % around the expected
+    /// frequency. The processor uses [`Self::analysis_band`].
     pub fn band(&self) -> Option<[f64; 2]> {
-        self.band_hz
-            .or_else(|| self.expected_f1_hz.map(|f| [0.6 * f, 1.4 * f]))
+        self.band_hz.or_else(|| {
+            self.expected_f1_hz
+                .map(|f| [(1.0 - BAND_HALF_WIDTH) * f, (1.0 + BAND_HALF_WIDTH) * f])
+        })
+    }
+
+    /// The band a crossing's peak is searched in, `[lo, hi]` Hz.
+    ///
+    /// `band_hz` as configured, refused if it holds one of the trailer's resonances. Otherwise
+    /// +-40 % around `expected_f1_hz`, with each edge pulled in to the geometric mean of f1 and
+    /// the nearest trailer resonance on that side: every frequency in the band is then nearer
+    /// the bridge than the trailer on a ratio scale, the scale on which a resonance's response
+    /// falls off (it is a function of f / f_r). The band must still reach
+    /// [`MIN_BAND_HALF_WIDTH`] on both sides of f1: a resonance at least 21 % above f1 or 19 %
+    /// below it.
+    pub fn analysis_band(
+        &self,
+        trailer: Option<&TrailerResonances>,
+    ) -> Result<[f64; 2], BandError> {
+        let resonances: Vec<(&'static str, f64)> =
+            trailer.map(|t| t.named_hz().to_vec()).unwrap_or_default();
+        if let Some([lo, hi]) = self.band_hz {
+            return match resonances.iter().find(|(_, f)| (lo..=hi).contains(f)) {
+                Some(&(key, freq_hz)) => Err(BandError::HoldsTrailerResonance {
+                    bridge: self.id.clone(),
+                    lo_hz: lo,
+                    hi_hz: hi,
+                    key,
+                    freq_hz,
+                }),
+                None => Ok([lo, hi]),
+            };
+        }
+        let f1 = self.expected_f1_hz.ok_or_else(|| BandError::Unknown {
+            bridge: self.id.clone(),
+        })?;
+        let (mut lo, mut hi) = ((1.0 - BAND_HALF_WIDTH) * f1, (1.0 + BAND_HALF_WIDTH) * f1);
+        for (key, f) in resonances {
+            let edge = (f1 * f).sqrt();
+            let too_close = BandError::TrailerResonanceTooClose {
+                bridge: self.id.clone(),
+                f1_hz: f1,
+                key,
+                freq_hz: f,
+                min_percent: 100.0 * MIN_BAND_HALF_WIDTH,
+            };
+            if f >= f1 {
+                if edge < (1.0 + MIN_BAND_HALF_WIDTH) * f1 {
+                    return Err(too_close);
+                }
+                hi = hi.min(edge);
+            } else {
+                if edge > (1.0 - MIN_BAND_HALF_WIDTH) * f1 {
+                    return Err(too_close);
+                }
+                lo = lo.max(edge);
+            }
+        }
+        Ok([lo, hi])
     }
 }
 
@@ -218,5 +321,69 @@ mod tests {
         let text = DEMO_BRIDGES.replace("span_m = 15.0", "span_m = -1.0");
         let err = BridgesConfig::from_toml_str(&text, "b.toml").expect_err("negative span");
         assert!(err.to_string().contains("bridge[0].span_m"), "{err}");
+    }
+
+    #[test]
+    fn the_default_band_keeps_clear_of_the_trailer_and_refuses_what_cannot() {
+        let b = BridgesConfig::from_toml_str(DEMO_BRIDGES, "bridges.toml").expect("valid file");
+        let b = &b.bridges[0];
+        let f1 = 5.655;
+        let trailer = TrailerResonances {
+            body_bounce_hz: 1.81,
+            wheel_hop_hz: 8.85,
+        };
+        // Without resonances: +-40 %. With them: the upper edge at sqrt(f1 * 8.85) = 7.0744 Hz,
+        // the lower one stays at 0.6 f1 (sqrt(f1 * 1.81) = 3.199 Hz is farther out).
+        assert_eq!(b.analysis_band(None), Ok([0.6 * f1, 1.4 * f1]));
+        let [lo, hi] = b.analysis_band(Some(&trailer)).expect("band");
+        assert!(
+            (lo - 3.393).abs() < 1e-12 && (hi - 7.074_373).abs() < 1e-6,
+            "{lo} {hi}"
+        );
+        // A body mode close below f1 pulls the lower edge up the same way.
+        let body = TrailerResonances {
+            body_bounce_hz: 4.0,
+            ..trailer
+        };
+        let [lo, _] = b.analysis_band(Some(&body)).expect("band");
+        assert!((lo - (4.0 * f1).sqrt()).abs() < 1e-12, "{lo}");
+        // A wheel hop 20 % above f1 leaves less than +10 %: refused, naming the key.
+        let close = TrailerResonances {
+            wheel_hop_hz: 1.2 * f1,
+            ..trailer
+        };
+        let e = b.analysis_band(Some(&close)).expect_err("too close");
+        assert!(
+            e.to_string().contains("resonances.wheel_hop_hz") && e.to_string().contains("demo-15m"),
+            "{e}"
+        );
+        // A hand-set band is used as it is, unless it holds a resonance.
+        let hand = BridgeEntry {
+            band_hz: Some([4.0, 8.0]),
+            ..b.clone()
+        };
+        assert_eq!(hand.analysis_band(Some(&trailer)), Ok([4.0, 8.0]));
+        let wide = BridgeEntry {
+            band_hz: Some([4.0, 10.0]),
+            ..b.clone()
+        };
+        let e = wide
+            .analysis_band(Some(&trailer))
+            .expect_err("holds the wheel hop");
+        assert!(matches!(
+            e,
+            BandError::HoldsTrailerResonance {
+                key: "resonances.wheel_hop_hz",
+                ..
+            }
+        ));
+        let none = BridgeEntry {
+            expected_f1_hz: None,
+            ..b.clone()
+        };
+        assert!(matches!(
+            none.analysis_band(Some(&trailer)),
+            Err(BandError::Unknown { .. })
+        ));
     }
 }

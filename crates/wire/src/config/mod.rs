@@ -14,13 +14,15 @@ use serde::de::DeserializeOwned;
 use thiserror::Error;
 
 pub use acquire::{AcquireConfig, Compression, HealthConfig, RecordConfig, SourceConfig};
-pub use bridges::{BridgeEntry, BridgesConfig, DeckPosition, LatLon};
+pub use bridges::{BandError, BridgeEntry, BridgesConfig, DeckPosition, LatLon};
 pub use iceoryx::{Iceoryx2Config, ServiceConfig};
 pub use process::{
     AnalysisConfig, BaselineConfig, BufferConfig, DetectorConfig, ProcessConfig, PsdMethod,
     ReportServiceConfig, StoreConfig,
 };
-pub use trailer::{AntennaOffset, Calibration, NodeConfig, TrailerConfig, VehicleConfig};
+pub use trailer::{
+    AntennaOffset, Calibration, NodeConfig, TrailerConfig, TrailerResonances, VehicleConfig,
+};
 
 /// A configuration file that could not be read, parsed or accepted.
 #[derive(Debug, Error)]

@@ -1,6 +1,7 @@
 //! trailer.toml: axle spacing, which sensor node sits on which axle, per-node calibration,
-//! where the GNSS antenna is relative to the front trailer axle, and the whole vehicle's axles
-//! and static loads (for the processor's excitation-normalised damping indicator).
+//! where the GNSS antenna is relative to the front trailer axle, the whole vehicle's axles
+//! and static loads (for the processor's excitation-normalised damping indicator), and the
+//! trailer's own resonances (which the analysis band keeps clear of, crate::config::bridges).
 
 use std::path::Path;
 
@@ -8,6 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use super::{Check, ConfigError, parse_toml, read};
 use crate::axle::Axle;
+
+/// The truck-trailer preset's trailer body mode and axle hop, Hz ([`TrailerResonances`]).
+const BODY_BOUNCE_HZ: f64 = 1.81;
+const WHEEL_HOP_HZ: f64 = 8.85;
 
 /// The trailer's geometry and sensor map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -24,6 +29,56 @@ pub struct TrailerConfig {
     /// peak PSD as its damping indicator.
     #[serde(default)]
     pub vehicle: Option<VehicleConfig>,
+    /// The trailer's own resonances; without them the default analysis band is +-40 % around
+    /// the bridge's expected f1, whatever the trailer does there.
+    #[serde(default)]
+    pub resonances: Option<TrailerResonances>,
+}
+
+/// The trailer's own vertical resonances, Hz. The axle accelerometers see them on every road,
+/// and the axle difference does not cancel them, so a spectrum peak near one is the trailer, not
+/// the bridge (crate::config::bridges::BridgeEntry::analysis_band keeps them out of the band).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrailerResonances {
+    /// The highest rigid-body mode of the trailer body on its suspension (bounce or pitch).
+    pub body_bounce_hz: f64,
+    /// The lowest axle-hop mode (unsprung mass between suspension and tyre).
+    pub wheel_hop_hz: f64,
+}
+
+impl TrailerResonances {
+    /// The simulator's truck-trailer preset: the trailer's modes from its mass and stiffness
+    /// matrices (crates/process/tests/band.rs checks them against the preset), to 0.01 Hz.
+    pub fn truck_trailer() -> Self {
+        Self {
+            body_bounce_hz: BODY_BOUNCE_HZ,
+            wheel_hop_hz: WHEEL_HOP_HZ,
+        }
+    }
+
+    /// `(key, frequency)` of each resonance, ascending.
+    pub fn named_hz(&self) -> [(&'static str, f64); 2] {
+        [
+            ("resonances.body_bounce_hz", self.body_bounce_hz),
+            ("resonances.wheel_hop_hz", self.wheel_hop_hz),
+        ]
+    }
+
+    fn validate(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.range("resonances.body_bounce_hz", self.body_bounce_hz, 0.2, 20.0)?;
+        c.range("resonances.wheel_hop_hz", self.wheel_hop_hz, 1.0, 100.0)?;
+        c.require(
+            self.wheel_hop_hz > self.body_bounce_hz,
+            "resonances.wheel_hop_hz",
+            self.wheel_hop_hz,
+            format!(
+                "above resonances.body_bounce_hz = {} (the unsprung mass sits on the stiffer \
+                 tyre)",
+                self.body_bounce_hz
+            ),
+        )
+    }
 }
 
 /// The whole vehicle (truck and trailer) as a row of moving axle loads, front to rear.
@@ -197,6 +252,7 @@ impl Default for TrailerConfig {
                 },
             ],
             vehicle: Some(VehicleConfig::truck_trailer()),
+            resonances: Some(TrailerResonances::truck_trailer()),
         }
     }
 }
@@ -225,6 +281,9 @@ impl TrailerConfig {
         c.range("gnss_antenna.up_m", a.up_m, -1.0, 10.0)?;
         if let Some(v) = &self.vehicle {
             v.validate(&c, self.axle_spacing_m)?;
+        }
+        if let Some(r) = &self.resonances {
+            r.validate(&c)?;
         }
         for (i, n) in self.nodes.iter().enumerate() {
             c.require(n.id != 0, format!("node[{i}].id"), n.id, "1 to 255")?;
@@ -275,5 +334,50 @@ impl TrailerConfig {
     /// The configuration of node `id`, if it is on the trailer.
     pub fn node(&self, id: u8) -> Option<&NodeConfig> {
         self.nodes.iter().find(|n| n.id == id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resonances_are_checked_by_name() {
+        let bad = |r: TrailerResonances| {
+            let cfg = TrailerConfig {
+                resonances: Some(r),
+                ..TrailerConfig::default()
+            };
+            match cfg.validate("t.toml") {
+                Err(ConfigError::Invalid { key, .. }) => key,
+                other => panic!("expected a validation error, got {other:?}"),
+            }
+        };
+        let ok = TrailerResonances::truck_trailer();
+        assert!(
+            TrailerConfig::default().validate("t.toml").is_ok(),
+            "the default is valid"
+        );
+        let key = bad(TrailerResonances {
+            wheel_hop_hz: -1.0,
+            ..ok
+        });
+        assert_eq!(key, "resonances.wheel_hop_hz");
+        let key = bad(TrailerResonances {
+            body_bounce_hz: 9.0,
+            ..ok
+        });
+        assert_eq!(key, "resonances.wheel_hop_hz", "bounce above the hop");
+        let key = bad(TrailerResonances {
+            body_bounce_hz: f64::NAN,
+            ..ok
+        });
+        assert_eq!(key, "resonances.body_bounce_hz");
+        // An unknown key in the section is refused by the parser.
+        let text = "axle_spacing_m = 2.0\n[gnss_antenna]\nforward_m = 1.0\nleft_m = 0.0\n\
+                    up_m = 1.5\n[[node]]\nid = 1\naxle = \"front\"\n[[node]]\nid = 2\n\
+                    axle = \"rear\"\n[resonances]\nbody_bounce_hz = 1.8\nwheel_hop = 8.8\n";
+        let e = TrailerConfig::from_toml_str(text, "t.toml").expect_err("unknown key");
+        assert!(e.to_string().contains("wheel_hop"), "{e}");
     }
 }
