@@ -422,6 +422,7 @@ impl AcquireCore {
             self.cfg.silent_after_ns,
         );
         report.speed_source_address = self.speed.chosen();
+        report.msg.speed_source_address = self.speed.chosen();
         report
     }
 }

@@ -207,6 +207,13 @@ impl HealthReport {
             bus_off: c.bus_off,
             counter_gaps: c.counter_gaps,
             ipc_overruns: c.ipc_overruns,
+            remote_frames: c.remote_frames,
+            malformed: c.malformed,
+            time_jumps: c.time_jumps,
+            speed_source_address: None,
+            speed_other_sources: c.speed_other_sources,
+            speed_source_switches: c.speed_source_switches,
+            status_rejected: c.status_rejected,
             nodes: nodes
                 .iter()
                 .map(|n| NodeHealthMsg {
@@ -219,6 +226,9 @@ impl HealthReport {
                     last_frame_t_ns: n.last_frame_t_ns,
                     temperature_c: n.status.map(|s| s.temperature_c),
                     error_flags: n.status.map_or(0, |s| s.error_flags.0),
+                    status_conflict: n
+                        .conflict_at(now_ns, silent_after_ns)
+                        .map(|k| k.to_string()),
                 })
                 .collect(),
         };

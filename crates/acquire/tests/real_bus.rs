@@ -156,6 +156,10 @@ fn two_speed_senders_are_never_mixed() {
     );
     assert_eq!(c.speed_other_sources, 260 - 91);
     assert_eq!(health.speed_source_address, Some(0x0B));
+    // The published /acquire/health says the same.
+    assert_eq!(health.msg.speed_source_address, Some(0x0B));
+    assert_eq!(health.msg.speed_other_sources, 169);
+    assert_eq!(health.msg.speed_source_switches, 2);
     // What averaging would have given: (5.7 + 16.2) / 2 = 10.95 m/s; nothing of the sort.
     assert!(speeds.iter().all(|&(_, v)| (v - 10.95).abs() > 1.0));
 }
@@ -183,6 +187,8 @@ fn foreign_status_frames_are_not_our_nodes_status() {
         let k = h.conflicts.iter().find(|k| k.node == id).expect("named");
         assert_eq!(k.conflict, StatusConflict::NoSamples);
         assert_eq!(k.status_frames, 50);
+        let said = n.status_conflict.as_deref().unwrap_or_default();
+        assert!(said.contains("no samples"), "{said}");
     }
 
     // The truck's frames mixed with ours: our status stays ours, the conflict is named.
@@ -209,8 +215,14 @@ fn foreign_status_frames_are_not_our_nodes_status() {
         let flags = if id == 1 { 221 } else { 232 };
         assert_eq!(k.conflict, StatusConflict::ReservedBits(flags));
         assert_eq!((k.rejected, k.status_frames), (50, 55));
+        let said = n.status_conflict.as_deref().unwrap_or_default();
+        assert!(
+            said.contains(&format!("reserved error bits set (flags {flags})")),
+            "{said}"
+        );
     }
     assert_eq!(core.counters().status_rejected, 100);
+    assert_eq!(h.msg.status_rejected, 100);
 }
 
 /// `/acquire/health` messages of a recording.
@@ -286,6 +298,7 @@ fn a_future_frame_or_the_clock_stepping_back_keeps_health_running() {
         }
     }
     let last = health.last().expect("a report");
+    assert_eq!(last.time_jumps, 3);
     let span_s = (last.t_ns - health[0].t_ns) as f64 / 1e9;
     assert!(
         (10.0..12.0).contains(&span_s),

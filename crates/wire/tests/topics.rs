@@ -24,6 +24,7 @@ fn samples() -> Vec<(Topic, Vec<Value>)> {
         last_frame_t_ns: t,
         temperature_c: t.map(|_| 21.5),
         error_flags: 0,
+        status_conflict: t.map(|_| "reserved error bits set (flags 221)".to_owned()),
     };
     let truth = |crack| SimTruthMsg {
         t_ns: 0,
@@ -89,6 +90,13 @@ fn samples() -> Vec<(Topic, Vec<Value>)> {
                 bus_off: 0,
                 counter_gaps: 0,
                 ipc_overruns: 0,
+                remote_frames: 0,
+                malformed: 2,
+                time_jumps: 1,
+                speed_source_address: Some(0xEE),
+                speed_other_sources: 40,
+                speed_source_switches: 1,
+                status_rejected: 3,
                 nodes: vec![node(Some(Axle::Front), Some(5)), node(None, None)],
             })],
         ),

@@ -105,6 +105,10 @@ pub struct NodeHealthMsg {
     pub temperature_c: Option<f64>,
     /// Last reported error bits.
     pub error_flags: u8,
+    /// Why frames on the node's status ids were not taken as its own (another sender on
+    /// the bus); null when there is no conflict.
+    #[serde(default)]
+    pub status_conflict: Option<String>,
 }
 
 /// `/acquire/health`: counters since the daemon started, every health interval.
@@ -127,6 +131,27 @@ pub struct AcquireHealthMsg {
     pub counter_gaps: u64,
     /// Samples that could not be published because a subscriber buffer was full.
     pub ipc_overruns: u64,
+    /// Remote frames (no data).
+    #[serde(default)]
+    pub remote_frames: u64,
+    /// Log lines or records the source could not parse.
+    #[serde(default)]
+    pub malformed: u64,
+    /// Steps of the frames' time that health and silence ignored.
+    #[serde(default)]
+    pub time_jumps: u64,
+    /// J1939 source address the vehicle speed comes from; null before one is chosen.
+    #[serde(default)]
+    pub speed_source_address: Option<u8>,
+    /// Speed frames dropped because another sender is chosen (or theirs is not listed).
+    #[serde(default)]
+    pub speed_other_sources: u64,
+    /// Times the speed sender changed, the first choice included.
+    #[serde(default)]
+    pub speed_source_switches: u64,
+    /// Status frames not taken as our node's.
+    #[serde(default)]
+    pub status_rejected: u64,
     /// Per node.
     pub nodes: Vec<NodeHealthMsg>,
 }

@@ -86,6 +86,13 @@ pub const ACQUIRE_HEALTH: &str = r#"{
     "bus_off": {"type": "integer", "minimum": 0},
     "counter_gaps": {"type": "integer", "minimum": 0},
     "ipc_overruns": {"type": "integer", "minimum": 0},
+    "remote_frames": {"type": "integer", "minimum": 0},
+    "malformed": {"type": "integer", "minimum": 0},
+    "time_jumps": {"type": "integer", "minimum": 0},
+    "speed_source_address": {"type": ["integer", "null"], "minimum": 0, "maximum": 255},
+    "speed_other_sources": {"type": "integer", "minimum": 0},
+    "speed_source_switches": {"type": "integer", "minimum": 0},
+    "status_rejected": {"type": "integer", "minimum": 0},
     "nodes": {
       "type": "array",
       "items": {
@@ -99,14 +106,15 @@ pub const ACQUIRE_HEALTH: &str = r#"{
           "silent": {"type": "boolean"},
           "last_frame_t_ns": {"type": ["integer", "null"], "minimum": 0},
           "temperature_c": {"type": ["number", "null"]},
-          "error_flags": {"type": "integer", "minimum": 0, "maximum": 255}
+          "error_flags": {"type": "integer", "minimum": 0, "maximum": 255},
+          "status_conflict": {"type": ["string", "null"], "description": "why frames on the node's status ids were refused"}
         },
-        "required": ["node", "axle", "frames", "counter_gaps", "missing_samples", "silent", "last_frame_t_ns", "temperature_c", "error_flags"],
+        "required": ["node", "axle", "frames", "counter_gaps", "missing_samples", "silent", "last_frame_t_ns", "temperature_c", "error_flags", "status_conflict"],
         "additionalProperties": false
       }
     }
   },
-  "required": ["t_ns", "frames", "unknown_ids", "bad_lengths", "error_frames", "bus_off", "counter_gaps", "ipc_overruns", "nodes"],
+  "required": ["t_ns", "frames", "unknown_ids", "bad_lengths", "error_frames", "bus_off", "counter_gaps", "ipc_overruns", "remote_frames", "malformed", "time_jumps", "speed_source_address", "speed_other_sources", "speed_source_switches", "status_rejected", "nodes"],
   "additionalProperties": false
 }"#;
 
