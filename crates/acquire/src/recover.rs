@@ -1,34 +1,50 @@
-//! `driveby recover`: copies every readable message of a truncated or damaged recording into a
-//! new, properly finished MCAP file. A recorder killed mid-run leaves its complete chunks
-//! intact; the reader stops at the first record it cannot parse. A recording killed before its
-//! first flush holds no message yet but is a recording (its header reached the disk at
-//! creation): it recovers to a valid, empty file rather than an error.
+//! `driveby recover`: copies every readable message of a truncated or damaged recording, and
+//! its `driveby.recording` metadata, into a new, properly finished MCAP file. The input is read
+//! through wire's hardened reader: a recorder killed mid-run leaves its complete chunks intact,
+//! and a chunk damaged in the middle costs only itself (reading resumes at the next chunk
+//! that validates). Each damaged record is listed with its byte offset. A recording killed
+//! before its first flush holds no message yet but is a recording (its header reached the disk
+//! at creation): it recovers to a valid, empty file rather than an error; a file that is not
+//! MCAP at all is refused.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter};
+use std::io::BufWriter;
 use std::path::Path;
 
-use mcap::sans_io::LinearReaderOptions;
+use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
 
 use crate::error::RecoverError;
+
+/// Damaged records listed in a report at most; the count is always complete.
+const DAMAGE_LISTED: usize = 20;
 
 /// What a recovery found.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RecoverReport {
     /// Messages copied.
     pub messages: u64,
-    /// Why reading stopped early, if it did.
+    /// Metadata records copied.
+    pub metadata: u64,
+    /// Why reading first stopped or skipped, if it did (file, byte offset, what).
     pub stopped: Option<String>,
+    /// Damaged records found.
+    pub corrupt: u64,
+    /// The first damaged records, each with its byte offset.
+    pub damage: Vec<String>,
 }
 
-/// Copies the readable messages of `input` into `output`.
+/// Copies the readable messages and metadata of `input` into `output`.
 pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverError> {
-    let file = File::open(input).map_err(|source| RecoverError::Open {
-        path: input.to_owned(),
-        source,
+    let reader = McapReader::open(input, ReadOptions::default()).map_err(|e| match e {
+        McapReadError::Io { source, .. } => RecoverError::Open {
+            path: input.to_owned(),
+            source,
+        },
+        other => RecoverError::Empty {
+            path: input.to_owned(),
+            reason: other.to_string(),
+        },
     })?;
-    let options = LinearReaderOptions::default().with_skip_end_magic(true);
-    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
     let write_err = |e: &dyn std::fmt::Display| RecoverError::Write {
         path: output.to_owned(),
         reason: e.to_string(),
@@ -39,37 +55,33 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         .profile("driveby")
         .create(BufWriter::new(out))
         .map_err(|e| write_err(&e))?;
-    let mut messages = 0;
-    let mut stopped = None;
-    for m in reader {
-        match m {
-            Ok(message) => {
+    let mut report = RecoverReport {
+        messages: 0,
+        metadata: 0,
+        stopped: None,
+        corrupt: 0,
+        damage: Vec::new(),
+    };
+    for item in reader {
+        match item {
+            Ok(McapItem::Message(message)) => {
                 writer.write(&message).map_err(|e| write_err(&e))?;
-                messages += 1;
+                report.messages += 1;
+            }
+            Ok(McapItem::Metadata(m)) => {
+                writer.write_metadata(&m).map_err(|e| write_err(&e))?;
+                report.metadata += 1;
             }
             Err(e) => {
-                stopped = Some(e.to_string());
-                break;
+                let what = e.to_string();
+                report.corrupt += 1;
+                if report.damage.len() < DAMAGE_LISTED {
+                    report.damage.push(what.clone());
+                }
+                report.stopped.get_or_insert(what);
             }
         }
     }
-    if messages == 0 && !starts_as_mcap(input) {
-        drop(writer);
-        let _ = std::fs::remove_file(output);
-        return Err(RecoverError::Empty {
-            path: input.to_owned(),
-            reason: stopped.unwrap_or_else(|| "no messages".to_owned()),
-        });
-    }
     writer.finish().map_err(|e| write_err(&e))?;
-    Ok(RecoverReport { messages, stopped })
-}
-
-/// The file begins with the MCAP magic.
-fn starts_as_mcap(path: &Path) -> bool {
-    use std::io::Read;
-    let mut magic = [0u8; 8];
-    File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok_and(|()| &magic == b"\x89MCAP0\r\n")
+    Ok(report)
 }

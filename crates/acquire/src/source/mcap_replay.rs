@@ -1,55 +1,45 @@
 //! MCAP recordings as a source: the raw `/can/frames` topic is replayed (decoded topics are
 //! derived again, so replay exercises the same decode path), and `/sim/truth` passes through.
-//! A truncated recording replays up to its last complete chunk.
+//! The file is streamed through wire's hardened reader: a damaged record is a `Malformed`
+//! event naming its byte offset (counted like any bad frame), and replay goes on with every
+//! chunk that still validates; a truncated recording replays up to its last complete chunk.
 
 use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
 use driveby_wire::can::{CanFrame, hex_decode};
+use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
 use driveby_wire::topics::{CAN_FRAMES, CanFrameMsg, SIM_TRUTH, SimTruthMsg};
-use mcap::sans_io::LinearReaderOptions;
 
 use super::{FrameSource, RxFrame, RxKind, SourceEvent};
 use crate::error::SourceError;
 
-/// The 8 bytes every MCAP file starts with.
-const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-
 /// Frames of an MCAP recording, in file order.
 pub struct McapSource {
     path: PathBuf,
-    reader: mcap::io::MessageReader<BufReader<File>>,
+    reader: McapReader<BufReader<File>>,
     iface: String,
-    done: bool,
 }
 
 impl McapSource {
     /// Opens the recording.
     pub fn open(path: &Path) -> Result<Self, SourceError> {
-        let file = File::open(path).map_err(|source| SourceError::File {
-            what: "MCAP recording",
-            path: path.to_owned(),
-            source,
-        })?;
-        let mut magic = [0u8; 8];
-        if std::io::Read::read_exact(&mut &file, &mut magic).is_err() || &magic != MCAP_MAGIC {
-            return Err(SourceError::Mcap {
+        let reader = McapReader::open(path, ReadOptions::default()).map_err(|e| match e {
+            McapReadError::Io { source, .. } => SourceError::File {
+                what: "MCAP recording",
                 path: path.to_owned(),
-                reason: "not an MCAP file (no MCAP magic at the start)".to_owned(),
-            });
-        }
-        let file = File::open(path).map_err(|source| SourceError::File {
-            what: "MCAP recording",
-            path: path.to_owned(),
-            source,
+                source,
+            },
+            other => SourceError::Mcap {
+                path: path.to_owned(),
+                reason: other.to_string(),
+            },
         })?;
-        let options = LinearReaderOptions::default().with_skip_end_magic(true);
         Ok(Self {
             path: path.to_owned(),
-            reader: mcap::io::MessageReader::new_with_options(BufReader::new(file), options),
+            reader,
             iface: "mcap".to_owned(),
-            done: false,
         })
     }
 
@@ -84,15 +74,24 @@ impl McapSource {
 
 impl FrameSource for McapSource {
     fn next_event(&mut self) -> Result<Option<SourceEvent>, SourceError> {
-        while !self.done {
+        loop {
             let message = match self.reader.next() {
                 None => break,
-                Some(Ok(m)) => m,
+                Some(Ok(McapItem::Message(m))) => m,
+                Some(Ok(McapItem::Metadata(_))) => continue,
+                Some(Err(McapReadError::Io { source, .. })) => {
+                    return Err(SourceError::File {
+                        what: "MCAP recording",
+                        path: self.path.clone(),
+                        source,
+                    });
+                }
                 Some(Err(e)) => {
-                    // A truncated or damaged tail ends the replay; what came before stands.
-                    tracing::warn!(path = %self.path.display(), error = %e, "recording ends early");
-                    self.done = true;
-                    break;
+                    // Damage is counted like a bad frame; reading goes on after it.
+                    tracing::warn!(error = %e, "damaged recording");
+                    return Ok(Some(SourceEvent::Malformed {
+                        reason: e.to_string(),
+                    }));
                 }
             };
             if message.channel.topic == CAN_FRAMES.name {
