@@ -118,6 +118,11 @@ pub enum RoadProfile {
 
 impl RoadProfile {
     /// An ISO 8608 profile of `class` covering at least [x_start_m, x_end_m], seeded.
+    ///
+    /// The profile is anchored at x = 0 (in a scenario, the bridge entry): its height at a
+    /// given x depends on the class, the seed, the synthesis settings and x, not on the range
+    /// asked for, as long as the range fits in `min_period_m` (beyond that the period doubles
+    /// and the profile is a different draw).
     pub fn iso8608(
         class: RoadClass,
         seed: u64,
@@ -189,8 +194,11 @@ impl RoadProfile {
             .map_err(|e| VbiError::numerical("road synthesis", e.to_string()))?;
         // realfft's inverse sums both halves of the Hermitian spectrum: cos = (e^+ + e^-)/2 is
         // already accounted for by the 0.5 in each coefficient.
+        // The grid is periodic, so anchoring it at 0 rather than at x_start_m still covers
+        // the whole range; a range that starts earlier (a longer approach) then sees the same
+        // road at the same x.
         Ok(Self::Grid {
-            origin_m: x_start_m,
+            origin_m: 0.0,
             step_m: s.grid_step_m,
             heights_m: heights,
             slopes,
