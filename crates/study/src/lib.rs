@@ -7,12 +7,14 @@
 //! | [`paper`] | `driveby study paper`: the paper's experiments, figures and a claim-by-claim report |
 //! | [`detection`] | `driveby study detection`: how many crossings it takes to detect a damping change |
 //! | [`plot_style`] | the bundled font and series colours of every PNG |
+//! | [`rng`] | keyed seeds: every random draw from the identity of what it is for |
 //!
 //! The `driveby` command parses [`StudyArgs`] and calls [`run`].
 
 pub mod detection;
 pub mod paper;
 pub mod plot_style;
+pub mod rng;
 
 use std::path::PathBuf;
 

@@ -16,7 +16,7 @@ use serde::Serialize;
 use super::cases::{Plan, STATES};
 use super::features::Features;
 use super::pool::Pool;
-use super::rng::Rng;
+use crate::rng::Rng;
 
 /// The processor's alarm over one state of one case.
 #[derive(Debug, Clone, Serialize)]

@@ -19,7 +19,6 @@ pub mod report;
 pub mod report_advice;
 pub mod report_notes;
 pub mod report_text;
-pub mod rng;
 pub mod trials;
 
 use std::path::PathBuf;

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use super::cases::{Case, STATES, Variation};
 use super::features::{Features, Grid, Setup, extract};
-use super::rng::Rng;
+use crate::rng::Rng;
 
 /// The simulated crossings of one case: `states[s][i]` is crossing i in state s.
 pub struct Pool {

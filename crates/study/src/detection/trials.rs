@@ -14,7 +14,7 @@ use super::cases::{HEADLINE_STATE, Plan, STATES};
 use super::features::Features;
 use super::indicators::Indicator;
 use super::pool::Pool;
-use super::rng::Rng;
+use crate::rng::Rng;
 
 /// One (state, N, indicator) result (serialised compactly, four significant digits).
 #[derive(Debug, Clone)]

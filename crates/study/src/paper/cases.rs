@@ -274,13 +274,15 @@ impl Plan {
                 cases.push(c);
             }
         }
-        // Fig. 16: the fleets, every member at every damping level, same road and bridge.
-        for (i, &axle_percent) in FLEET_AXLE_PERCENT.iter().enumerate() {
+        // Fig. 16: the fleets, every member at every damping level, same road and bridge. The
+        // two fleets are paired: one seed, so member k of each is the same vehicle (the same
+        // normal draws) and only the between-axle scatter that multiplies them differs.
+        let fleet_seed = seed.wrapping_mul(31).wrapping_add(7);
+        for &axle_percent in &FLEET_AXLE_PERCENT {
             let scatter = FleetScatter {
                 overall_percent: FLEET_OVERALL_PERCENT,
                 axle_percent,
             };
-            let fleet_seed = seed.wrapping_mul(31).wrapping_add(7 + i as u64);
             let fleet = sample_fleet(&truck, size.fleet_members, scatter, fleet_seed)
                 .context("sampling the fleet")?;
             for (member, model) in fleet.into_iter().enumerate() {
@@ -326,4 +328,54 @@ fn dedupe(cases: Vec<Case>) -> Vec<Case> {
         .into_iter()
         .filter_map(|k| by_key.remove(&k))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Member k of the 0.5 % fleet and member k of the 1 % fleet are the same vehicle: the
+    /// same body and non-sensor draws, and sensor axles whose departure from their shared draw
+    /// is exactly twice as large in the 1 % fleet.
+    #[test]
+    fn the_two_fleets_are_the_same_vehicles_with_only_the_axle_scatter_changed() {
+        let plan = Plan::paper(1, true).expect("plan");
+        let member = |pct: f64, k: usize| {
+            plan.cases
+                .iter()
+                .find(|c| {
+                    c.vehicle
+                        == VehicleChoice::Fleet {
+                            axle_percent: pct,
+                            member: k,
+                        }
+                })
+                .map(|c| c.model.clone())
+                .expect("fleet member")
+        };
+        let base = VehiclePreset::TruckTrailer.model().expect("preset");
+        let [s0, s1] = base
+            .sensor_axles
+            .map(|[a, b]| [a - 1, b - 1])
+            .expect("sensors");
+        for k in 0..plan.size.fleet_members {
+            let (half, one) = (member(0.5, k), member(1.0, k));
+            assert_ne!(half, base);
+            for (a, b) in half.bodies.iter().zip(&one.bodies) {
+                assert_eq!(a.mass_kg, b.mass_kg, "member {k}");
+            }
+            assert_eq!(half.axles[0], one.axles[0], "member {k}: a truck axle");
+            // The sensor axles' tyre stiffness ratio is (1 + 0.005 z0) / (1 + 0.005 z1) in the
+            // first fleet and the same with 0.01 in the second: the same z, twice the spread.
+            let ratio = |v: &VehicleModel| {
+                v.axles[s0].tyre_stiffness_npm / v.axles[s1].tyre_stiffness_npm - 1.0
+            };
+            let (r_half, r_one) = (ratio(&half), ratio(&one));
+            assert!(r_half != 0.0, "member {k}");
+            assert!(
+                (r_one / r_half - 2.0).abs() < 0.05,
+                "member {k}: {r_half} vs {r_one}"
+            );
+        }
+    }
 }

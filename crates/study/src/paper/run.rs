@@ -40,12 +40,11 @@ pub fn run_all(plan: &Plan, jobs: usize) -> Result<Outputs> {
         .context("starting the worker threads")?;
     let bar = progress(plan.cases.len());
     let start = Instant::now();
-    let noise_base = plan.seed.wrapping_mul(1_000_003).wrapping_add(17);
     let results: Vec<Result<CaseOutput>> = pool.install(|| {
         plan.cases
             .par_iter()
             .map(|case| {
-                let out = run_case(case, noise_base);
+                let out = run_case(case, plan.seed);
                 bar.inc(1);
                 out
             })

@@ -13,6 +13,7 @@ use super::analysis::{
     KeptSpectrum, PeakReading, SensorPair, band_for, on_deck, read_peak, spectrum,
 };
 use super::cases::{Case, NOISE_PERCENT};
+use crate::rng::{Rng, text_key};
 
 /// Bridge displacement under the two sensor axles against position on the deck (Fig. 3).
 #[derive(Debug, Clone)]
@@ -90,8 +91,23 @@ fn scenario(case: &Case) -> Scenario {
     }
 }
 
-/// Simulates and analyses one case.
-pub fn run_case(case: &Case, noise_seed: u64) -> Result<CaseOutput> {
+/// Key of the noise draws in [`crate::rng::Rng::keyed`].
+const NOISE_STREAM: u64 = 0x006e_6f69_7365;
+
+/// The seed of the noise added to sensor channel `channel` (0 front, 1 rear) in realisation
+/// `realisation` of `case`: drawn from the study seed and the case's identity, so every case
+/// (every damping level, speed, road, span, vehicle) gets its own noise, and comparing two
+/// cases compares two independent noise draws, as two crossings of a real bridge would.
+pub fn noise_seed(study_seed: u64, case: &Case, realisation: u64, channel: u64) -> u64 {
+    Rng::keyed(
+        study_seed,
+        &[NOISE_STREAM, text_key(&case.key()), realisation, channel],
+    )
+    .next_u64()
+}
+
+/// Simulates and analyses one case; `study_seed` keys its noise ([`noise_seed`]).
+pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
     let sim = scenario(case)
         .simulate(None)
         .with_context(|| format!("simulating {}", case.key()))?;
@@ -136,9 +152,14 @@ pub fn run_case(case: &Case, noise_seed: u64) -> Result<CaseOutput> {
     for r in 0..case.noise_realisations as u64 {
         let mut front = front_acc.clone();
         let mut rear = rear_acc.clone();
-        let seed = noise_seed.wrapping_add(2 * r);
-        add_noise(&mut front, NOISE_PERCENT, seed).context("adding noise")?;
-        add_noise(&mut rear, NOISE_PERCENT, seed.wrapping_add(1)).context("adding noise")?;
+        add_noise(
+            &mut front,
+            NOISE_PERCENT,
+            noise_seed(study_seed, case, r, 0),
+        )
+        .context("adding noise")?;
+        add_noise(&mut rear, NOISE_PERCENT, noise_seed(study_seed, case, r, 1))
+            .context("adding noise")?;
         let noisy = SensorPair {
             front: &front,
             rear: &rear,
@@ -211,4 +232,41 @@ fn displacement(
         rear_m: rear_all[rw].to_vec(),
         diff_m: pair.difference()?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::paper::cases::Plan;
+
+    /// The noise of a realisation is the case's own: the same case draws the same noise, two
+    /// damping levels of one set-up draw different noise, and the two channels differ.
+    #[test]
+    fn every_case_and_channel_gets_its_own_noise() {
+        let plan = Plan::paper(1, true).expect("plan");
+        let a = plan
+            .cases
+            .iter()
+            .find(|c| c.noise_realisations > 0)
+            .expect("a noisy case");
+        // The same crossing but for its damping.
+        let b = plan
+            .cases
+            .iter()
+            .find(|c| {
+                c.damping_percent != a.damping_percent
+                    && Case {
+                        damping_percent: a.damping_percent,
+                        ..(*c).clone()
+                    }
+                    .key()
+                        == a.key()
+            })
+            .expect("the same set-up at another damping");
+        assert_eq!(noise_seed(1, a, 0, 0), noise_seed(1, a, 0, 0));
+        assert_ne!(noise_seed(1, a, 0, 0), noise_seed(1, b, 0, 0));
+        assert_ne!(noise_seed(1, a, 0, 0), noise_seed(1, a, 0, 1));
+        assert_ne!(noise_seed(1, a, 0, 0), noise_seed(1, a, 1, 0));
+        assert_ne!(noise_seed(1, a, 0, 0), noise_seed(2, a, 0, 0));
+    }
 }

@@ -1,6 +1,7 @@
-//! A small seeded generator for the study's draws (speeds, drifts, trial resampling): SplitMix64,
-//! keyed by the integers that identify a draw, so every draw is reproducible from the study seed
-//! whatever the thread that makes it.
+//! A small seeded generator for the studies' draws (speeds, drifts, trial resampling, noise
+//! seeds): SplitMix64, keyed by the integers that identify a draw, so every draw is reproducible
+//! from the study seed whatever the thread that makes it, and two draws for different purposes
+//! (cases, realisations, channels) never share a stream.
 
 /// SplitMix64 state.
 #[derive(Debug, Clone)]
@@ -51,6 +52,14 @@ impl Rng {
     pub fn index(&mut self, n: usize) -> usize {
         ((self.uniform() * n as f64) as usize).min(n.saturating_sub(1))
     }
+}
+
+/// A 64-bit key of a text identity (FNV-1a), for [`Rng::keyed`]: stable across builds and
+/// platforms, unlike the standard library's hasher.
+pub fn text_key(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 #[cfg(test)]
