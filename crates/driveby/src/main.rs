@@ -1,5 +1,13 @@
 //! `driveby`: the one user-facing command of the drive-by bridge monitoring system.
 
+// Every print goes through `outln!`, so a closed pipe is an error, never a panic.
+#![deny(clippy::print_stdout)]
+
+#[macro_use]
+mod exit_code;
+#[macro_use]
+mod stdout;
+
 mod bridge_args;
 mod cmd;
 mod crossing_csv;
@@ -9,11 +17,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use exit_code::Code;
+
 #[derive(Parser)]
 #[command(
     name = "driveby",
     version,
-    about = "Drive-by bridge monitoring: simulate, acquire, analyse"
+    about = "Drive-by bridge monitoring: simulate, acquire, analyse",
+    after_help = exit_code::HELP
 )]
 struct Cli {
     #[command(subcommand)]
@@ -46,7 +57,18 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version are not errors; everything else clap reports is usage.
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() {
+                Code::Usage.status()
+            } else {
+                Code::Ok.status()
+            });
+        }
+    };
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(&args),
         Command::Modal(args) => cmd::modal::run(&args),
@@ -63,8 +85,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::FAILURE
+            let code = exit_code::classify(&err);
+            if code != Code::BrokenPipe {
+                eprintln!("error: {}", exit_code::one_line(&err));
+            }
+            ExitCode::from(code.status())
         }
     }
 }

@@ -2,22 +2,73 @@
 //! processor as real child processes over the ten-crossing demo route. The first five crossings
 //! (2 % damping) form the baseline and raise no alarm; the five at 5 % all alarm, each with the
 //! indicator fallen below the baseline.
+//!
+//! It runs as on a fresh machine: in an iceoryx2 world of its own (a root folder that does not
+//! exist yet and a file prefix nothing in /dev/shm has), so iceoryx2 makes everything from
+//! scratch, including the global counter segment it keeps on purpose, which must not count as
+//! residue.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use driveby_process::store::Store;
+use driveby_process::testing::publisher::iceoryx2_toml;
+use driveby_wire::config::Iceoryx2Config;
+
+/// Files in /dev/shm whose names start with `prefix`, and every file under `root`.
+fn world_files(root: &Path, prefix: &str) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                out.push(e.path());
+            }
+        }
+    }
+    let mut dirs = vec![root.to_path_buf()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                dirs.push(e.path());
+            } else {
+                out.push(e.path());
+            }
+        }
+    }
+    out.sort();
+    out
+}
 
 #[test]
 fn demo_alarms_on_every_crossing_after_the_damping_step_and_none_before() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let out = std::env::temp_dir().join(format!("driveby-demo-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).expect("output folder");
+    let mut ice = Iceoryx2Config::from_file(root.join("firmware-config/iceoryx2.toml"))
+        .expect("the committed iceoryx2.toml");
+    let ice_root = out.join("iceoryx2");
+    let prefix = format!("demo{}_", std::process::id());
+    (ice.root_path, ice.prefix) = (None, None);
+    let text = format!(
+        "root_path = {:?}\nprefix = {prefix:?}\n{}",
+        ice_root.display().to_string(),
+        iceoryx2_toml(&ice)
+    );
+    let ice_file = out.join("iceoryx2.toml");
+    std::fs::write(&ice_file, text).expect("write iceoryx2.toml");
+    assert!(
+        world_files(&ice_root, &prefix).is_empty(),
+        "the demo starts from an empty iceoryx2 world"
+    );
     let run = Command::new(env!("CARGO_BIN_EXE_driveby"))
         .arg("demo")
         .arg("--out")
         .arg(&out)
         .arg("--config-dir")
         .arg(root.join("firmware-config"))
+        .arg("--iceoryx2")
+        .arg(&ice_file)
         .output()
         .expect("driveby demo runs");
     let stdout = String::from_utf8_lossy(&run.stdout);
@@ -27,6 +78,16 @@ fn demo_alarms_on_every_crossing_after_the_damping_step_and_none_before() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(stdout.contains("shared-memory residue: none"), "{stdout}");
+    // Independently of the demo's own check: what is left is iceoryx2's global counter, made
+    // during this run (the world was empty), which the old check counted as residue.
+    let left = world_files(&ice_root, &prefix);
+    assert!(
+        left.len() == 1 && left[0].to_string_lossy().ends_with(".global_mgmt"),
+        "only the kept counter segment is left: {left:?}"
+    );
+    for f in &left {
+        let _ = std::fs::remove_file(f);
+    }
     let rows = Store::open(out.join("demo.sqlite"))
         .expect("database")
         .history("demo-15m")

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use driveby_acquire::core::speed::SpeedPriority;
 use driveby_acquire::core::{AcquireCore, CoreConfig};
@@ -26,6 +26,8 @@ use driveby_wire::config::{
     AcquireConfig, BridgesConfig, Iceoryx2Config, SourceConfig, TrailerConfig,
 };
 
+use crate::exit_code::{Code, Failure};
+
 #[derive(Args, Debug)]
 pub struct AcquireArgs {
     /// Frame source: can:IFACE, candump:FILE, mcap:FILE or sim:SCENARIO (default, route, or a
@@ -42,6 +44,9 @@ pub struct AcquireArgs {
     /// bridges.toml for the simulator's route [default: beside --config, else built in].
     #[arg(long)]
     pub bridges: Option<PathBuf>,
+    /// iceoryx2.toml (services, iceoryx2 root and prefix); overrides acquire.toml's.
+    #[arg(long)]
+    pub iceoryx2: Option<PathBuf>,
     /// Replay files and the simulator at their recorded rate.
     #[arg(long, conflicts_with = "fast")]
     pub realtime: bool,
@@ -151,7 +156,10 @@ pub fn load(config: Option<&Path>, bridges: Option<&Path>) -> Result<Loaded> {
 /// Simulator settings for the trailer and the first bridge; time starts now.
 pub fn sim_settings(loaded: &Loaded, gap_s: f64) -> Result<SimSettings> {
     let Some(bridge) = loaded.bridges.bridges.first() else {
-        bail!("bridges.toml lists no bridge for the simulated route");
+        fail!(
+            Code::Config,
+            "bridges.toml lists no bridge for the simulated route"
+        );
     };
     Ok(SimSettings {
         codec: loaded.codec.clone(),
@@ -184,10 +192,16 @@ fn open_source(loaded: &Loaded) -> Result<(Box<dyn FrameSource>, bool)> {
 pub fn run(args: &AcquireArgs) -> Result<()> {
     init_logging(args.log);
     let mut loaded = load(args.config.as_deref(), args.bridges.as_deref())?;
+    if let Some(p) = &args.iceoryx2 {
+        loaded.iceoryx2 = Iceoryx2Config::from_file(p)?;
+    }
     if let Some(s) = &args.source {
         loaded.config.source = s.clone();
     } else if args.config.is_none() {
-        bail!("give --source KIND:ARG or --config acquire.toml");
+        fail!(
+            Code::Usage,
+            "give --source KIND:ARG or --config acquire.toml"
+        );
     }
     if let Some(dir) = &args.record {
         loaded.config.record.enabled = true;
@@ -205,6 +219,12 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
         signal_hook::flag::register(signal, stop.clone())
             .with_context(|| format!("cannot install the handler for signal {signal}"))?;
     }
+    // Before the recorder, so a daemon that cannot publish leaves no recording behind.
+    let ipc = if args.no_ipc {
+        None
+    } else {
+        Some(open_ipc(&loaded.iceoryx2)?)
+    };
     let cfg = &loaded.config;
     let recorder = if cfg.record.enabled {
         let opts = RecorderOptions::from(&cfg.record);
@@ -212,11 +232,6 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
         Some(Recorder::in_dir(&cfg.record.dir, opts, source.iface())?.with_retention(retention))
     } else {
         None
-    };
-    let ipc = if args.no_ipc {
-        None
-    } else {
-        Some(IpcPublisher::open(&loaded.iceoryx2)?)
     };
     let core_cfg = CoreConfig {
         silent_after_ns: (cfg.health.node_silent_after_s * 1e9) as u64,
@@ -254,5 +269,39 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
         files = ?summary.files,
         "acquisition finished"
     );
+    let file = match &cfg.source {
+        SourceConfig::Candump { path } => Some(("a candump log", path)),
+        SourceConfig::Mcap { path, .. } => Some(("an MCAP recording with /can/frames", path)),
+        _ => None,
+    };
+    if let Some((kind, path)) = file
+        && c.frames == 0
+        && !summary.stopped
+    {
+        fail!(
+            Code::DataErr,
+            "{}: no CAN frames in it (expected {kind})",
+            path.display()
+        );
+    }
     Ok(())
+}
+
+/// Opens the daemon's publishers; a service that already has its publisher means another
+/// daemon is running (iceoryx2 calls it `ExceedsMaxSupportedPublishers`).
+fn open_ipc(ice: &Iceoryx2Config) -> Result<IpcPublisher> {
+    IpcPublisher::open(ice).map_err(|e| {
+        if e.reason.contains("ExceedsMaxSupportedPublishers") {
+            Failure::error(
+                Code::Unavailable,
+                format!(
+                    "another acquisition daemon is already running: iceoryx2 service `{}` \
+                     already has its publisher; stop it first (systemctl stop driveby-acquire)",
+                    e.name
+                ),
+            )
+        } else {
+            e.into()
+        }
+    })
 }

@@ -4,13 +4,16 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file;
 use driveby_process::report::CrossingReport;
 use driveby_process::store::Store;
 use driveby_wire::config::{BridgesConfig, ProcessConfig, TrailerConfig};
+
+use crate::cmd::input_check;
+use crate::exit_code::Code;
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
@@ -81,6 +84,10 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         args.trailer.as_ref(),
         args.config.as_ref(),
     )?;
+    // Every file first, so a wrong one is named before anything is analysed.
+    for path in &args.files {
+        input_check::has_analysed_topics(path)?;
+    }
     let mut processor = Processor::new(&bridges.bridges, &trailer, &config);
     let mut store = match &args.db {
         Some(p) => Some(Store::open(p).with_context(|| format!("opening {}", p.display()))?),
@@ -90,7 +97,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let mut problems = Vec::new();
     let mut count = 0usize;
     if !args.json {
-        println!(
+        outln!(
             "{:<12} {:>16} {:>6} {:<10} {:>8} {:>9} {:>11} {:>11} {:>8}  flags",
             "bridge",
             "t_enter_ns",
@@ -101,15 +108,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             "peak_psd",
             "band_pow",
             "truth%"
-        );
+        )?;
     }
-    // A closed pipe (`| head`) ends the output quietly instead of panicking.
-    let mut stdout = std::io::stdout().lock();
-    let mut emit = |line: String| {
-        use std::io::Write;
-        let _ = writeln!(stdout, "{line}");
-    };
-    let mut print = |outputs: Vec<Output>, file: &str| {
+    // A closed pipe (`| head`) stops the analysis: main ends the command quietly.
+    let emit = |line: String| outln!("{line}");
+    let mut print = |outputs: Vec<Output>, file: &str| -> Result<()> {
         for o in outputs {
             if let (Some(st), Output::Baseline(b)) = (store.as_mut(), &o)
                 && let Err(e) = st.save_baseline(b, 0)
@@ -124,7 +127,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             }
             count += 1;
             if args.json {
-                emit(report_json(&r, file, args.psd).to_string());
+                emit(report_json(&r, file, args.psd).to_string())?;
             } else {
                 let opt =
                     |x: Option<f64>, p: usize| x.map_or("-".to_owned(), |v| format!("{v:.p$e}"));
@@ -145,9 +148,10 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                         .as_ref()
                         .map_or("-".to_owned(), |t| format!("{:.2}", 100.0 * t.damping)),
                     r.quality.flags
-                ));
+                ))?;
             }
         }
+        Ok(())
     };
     let mut last_file = String::new();
     for path in &args.files {
@@ -167,19 +171,24 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                 summary.bad_messages
             );
         }
-        print(processor.take_outputs(), &name);
+        print(processor.take_outputs(), &name)?;
         last_file = name;
     }
     processor.finish();
-    print(processor.take_outputs(), &last_file);
+    print(processor.take_outputs(), &last_file)?;
     if let Some(e) = store_errors.first() {
-        bail!("{} results could not be stored: {e}", store_errors.len());
+        fail!(
+            Code::IoErr,
+            "{} results could not be stored: {e}",
+            store_errors.len()
+        );
     }
     if count == 0 {
         eprintln!("no crossings of a configured bridge found");
     }
     if !problems.is_empty() {
-        bail!(
+        fail!(
+            Code::DataErr,
             "{} recording(s) truncated: {}",
             problems.len(),
             problems.join("; ")

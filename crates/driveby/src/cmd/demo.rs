@@ -14,8 +14,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use driveby_process::store::{HistoryRow, Store};
+use driveby_wire::config::Iceoryx2Config;
 
 use crate::cmd::report;
+use crate::exit_code::Code;
 
 #[derive(Args, Debug)]
 pub struct DemoArgs {
@@ -28,6 +30,10 @@ pub struct DemoArgs {
     /// Stream at the recorded rate instead of as fast as possible.
     #[arg(long)]
     pub realtime: bool,
+    /// iceoryx2.toml for both processes (services, iceoryx2 root and file prefix)
+    /// [default: CONFIG_DIR/iceoryx2.toml].
+    #[arg(long)]
+    pub iceoryx2: Option<PathBuf>,
 }
 
 const BRIDGE_ID: &str = "demo-15m";
@@ -39,7 +45,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let route = cfg.join("demo/route.toml");
     for needed in [cfg.join("demo/process.toml"), route.clone()] {
         if !needed.is_file() {
-            bail!(
+            fail!(
+                Code::Config,
                 "missing {}: run the demo from the repository root or pass --config-dir",
                 needed.display()
             );
@@ -54,22 +61,31 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let record = args.out.join("recordings");
     let _ = std::fs::remove_dir_all(&record);
     let exe = std::env::current_exe().context("locating the driveby binary")?;
-    let shm_before = ipc_files();
+    let ice_file = args
+        .iceoryx2
+        .clone()
+        .unwrap_or_else(|| cfg.join("iceoryx2.toml"));
+    let ice = Iceoryx2Config::from_file(&ice_file)?;
+    let world = IpcWorld::of(&ice);
+    let shm_before = world.files();
     let started = Instant::now();
 
-    println!("driveby demo: simulator -> acquisition daemon -> iceoryx2 -> processor");
+    outln!("driveby demo: simulator -> acquisition daemon -> iceoryx2 -> processor")?;
     let (mut processor, ready) = spawn_logged(
         Command::new(&exe)
             .args(["process", "--log-format", "json", "--config"])
             .arg(cfg.join("demo/process.toml"))
             .arg("--db")
-            .arg(&db),
+            .arg(&db)
+            .arg("--iceoryx2")
+            .arg(&ice_file),
         &args.out.join("process.log"),
         "driveby process ready",
     )?;
     if ready.recv_timeout(Duration::from_secs(30)).is_err() {
         terminate(&mut processor);
-        bail!(
+        fail!(
+            Code::Unavailable,
             "the processor did not become ready within 30 s; see {}",
             args.out.join("process.log").display()
         );
@@ -82,6 +98,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .arg(cfg.join("bridges.toml"))
         .arg("--record")
         .arg(&record)
+        .arg("--iceoryx2")
+        .arg(&ice_file)
         .arg(if args.realtime {
             "--realtime"
         } else {
@@ -93,7 +111,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .context("waiting for the acquisition daemon")?;
     if !status.success() {
         terminate(&mut processor);
-        bail!(
+        fail!(
+            Code::Unavailable,
             "the acquisition daemon failed ({status}); see {}",
             args.out.join("acquire.log").display()
         );
@@ -102,28 +121,32 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let exit = terminate(&mut processor);
     let rows = match rows {
         Ok(rows) => rows,
-        Err(e) => bail!("{e:#}; see {}", args.out.join("process.log").display()),
+        Err(e) => fail!(
+            Code::Internal,
+            "{e:#}; see {}",
+            args.out.join("process.log").display()
+        ),
     };
-    print_table(&rows);
-    println!(
+    print_table(&rows)?;
+    outln!(
         "change, threshold: the indicator's fall against the baseline at the same speed, in \
          units of the fall 2 % -> 3 % damping would cause"
-    );
-    println!();
+    )?;
+    outln!()?;
     let plots = args.out.join("report");
     let store = Store::open(&db).with_context(|| format!("opening {}", db.display()))?;
     report::write_plots(&store, BRIDGE_ID, &rows, &plots, None)?;
-    let residue: Vec<String> = ipc_files().difference(&shm_before).cloned().collect();
-    println!();
-    println!("database:   {}", db.display());
-    println!("recordings: {}", record.display());
-    println!("plots:      {}", plots.display());
-    println!(
+    let residue: Vec<String> = world.files().difference(&shm_before).cloned().collect();
+    outln!()?;
+    outln!("database:   {}", db.display())?;
+    outln!("recordings: {}", record.display())?;
+    outln!("plots:      {}", plots.display())?;
+    outln!(
         "logs:       {} and {}",
         args.out.join("acquire.log").display(),
         args.out.join("process.log").display()
-    );
-    println!(
+    )?;
+    outln!(
         "processor exit: {}; shared-memory residue: {}; {:.1} s in all",
         exit.map_or("unknown".to_string(), |s| s.to_string()),
         if residue.is_empty() {
@@ -132,9 +155,13 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             residue.join(", ")
         },
         started.elapsed().as_secs_f64()
-    );
+    )?;
     if !residue.is_empty() {
-        bail!("iceoryx2 files were left behind: {}", residue.join(", "));
+        fail!(
+            Code::Internal,
+            "iceoryx2 files were left behind: {}",
+            residue.join(", ")
+        );
     }
     Ok(())
 }
@@ -219,17 +246,17 @@ fn terminate(child: &mut Child) -> Option<std::process::ExitStatus> {
 
 /// The crossings as a table. The change and its threshold are in units of the fall that a
 /// damping rise from 2 % to 3 % is expected to cause (see driveby_process::baseline).
-fn print_table(rows: &[HistoryRow]) {
-    println!();
-    println!(
+fn print_table(rows: &[HistoryRow]) -> Result<()> {
+    outln!()?;
+    outln!(
         " #  true damping  speed    peak f    peak PSD      indicator   change  threshold  alarm"
-    );
-    println!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]     [ln]     [fall]   [fall]");
+    )?;
+    outln!("         [%]      [m/s]    [Hz]    [(m/s2)2/Hz]     [ln]     [fall]   [fall]")?;
     for (i, r) in rows.iter().enumerate() {
         let truth = ROUTE_DAMPING_PERCENT.get(i).copied().unwrap_or(f64::NAN);
         let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
         let sci = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3e}"));
-        println!(
+        outln!(
             "{:>2}  {:>8.1}    {:>7.2}  {:>7}   {:>12}   {:>9}  {:>7}   {:>7}    {}",
             i + 1,
             truth,
@@ -249,35 +276,65 @@ fn print_table(rows: &[HistoryRow]) {
                         "incomplete"
                     },
             }
-        );
+        )?;
     }
+    Ok(())
 }
 
-/// iceoryx2's files in /dev/shm and /tmp/iceoryx2, to check that the demo leaves none.
-fn ipc_files() -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with("iox2") {
-                out.insert(format!("/dev/shm/{name}"));
-            }
+/// Where one iceoryx2 root and prefix keep their files: shared memory in /dev/shm (named by the
+/// prefix) and node and service files under the root folder.
+struct IpcWorld {
+    root: PathBuf,
+    prefix: String,
+}
+
+/// iceoryx2's defaults, used where iceoryx2.toml names no root or prefix.
+const IOX2_ROOT: &str = "/tmp/iceoryx2";
+const IOX2_PREFIX: &str = "iox2_";
+/// The suffix of the one segment iceoryx2 keeps on purpose after its last node has gone: the
+/// global counter from which it numbers nodes (`<prefix>..._node.0_10_0.global_mgmt`). It is
+/// made by the first node on a machine, so a check that counted it failed every first run.
+const KEPT_SUFFIX: &str = ".global_mgmt";
+
+impl IpcWorld {
+    fn of(ice: &Iceoryx2Config) -> Self {
+        Self {
+            root: ice
+                .root_path
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(IOX2_ROOT)),
+            prefix: ice.prefix.clone().unwrap_or_else(|| IOX2_PREFIX.to_owned()),
         }
     }
-    // iceoryx2 keeps its node and service folders once made; only files in them are residue.
-    files_under(Path::new("/tmp/iceoryx2"), &mut out);
-    out
+
+    /// Files this world has now, except the one iceoryx2 keeps on purpose.
+    fn files(&self) -> BTreeSet<String> {
+        let mut out = BTreeSet::new();
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(&self.prefix) {
+                    out.insert(format!("/dev/shm/{name}"));
+                }
+            }
+        }
+        // iceoryx2 keeps its node and service folders once made; only files in them are residue.
+        files_under(&self.root, &self.prefix, &mut out);
+        out.retain(|f| !f.ends_with(KEPT_SUFFIX));
+        out
+    }
 }
 
-fn files_under(dir: &Path, out: &mut BTreeSet<String>) {
+/// Files under `dir` whose names start with `prefix`, at any depth.
+fn files_under(dir: &Path, prefix: &str, out: &mut BTreeSet<String>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
     for e in entries.flatten() {
         let path = e.path();
         if e.file_type().is_ok_and(|t| t.is_dir()) {
-            files_under(&path, out);
-        } else {
+            files_under(&path, prefix, out);
+        } else if e.file_name().to_string_lossy().starts_with(prefix) {
             out.insert(path.display().to_string());
         }
     }
@@ -288,18 +345,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn residue_is_files_at_any_depth_not_the_folders_that_hold_them() {
+    fn residue_is_this_worlds_files_at_any_depth_but_not_its_folders_or_kept_counter() {
         let root = std::env::temp_dir().join(format!("driveby-residue-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         std::fs::create_dir_all(root.join("nodes/a")).expect("folders");
         std::fs::create_dir_all(root.join("services")).expect("folders");
-        let mut found = BTreeSet::new();
-        files_under(&root, &mut found);
-        assert!(found.is_empty(), "empty folders are not residue: {found:?}");
-        std::fs::write(root.join("nodes/a/node.static"), b"x").expect("file");
-        files_under(&root, &mut found);
-        let expected = root.join("nodes/a/node.static").display().to_string();
-        assert_eq!(found.into_iter().collect::<Vec<_>>(), vec![expected]);
+        let prefix = format!("unit{}_", std::process::id());
+        let world = IpcWorld {
+            root: root.clone(),
+            prefix: prefix.clone(),
+        };
+        assert!(world.files().is_empty(), "empty folders are not residue");
+        let kept = format!("{prefix}1234_node.0_10_0.global_mgmt");
+        std::fs::write(root.join(&kept), b"x").expect("file");
+        std::fs::write(root.join("nodes/a/other_x.details"), b"x").expect("file");
+        assert!(
+            world.files().is_empty(),
+            "the kept counter and another prefix's files are not residue: {:?}",
+            world.files()
+        );
+        let left = root.join(format!("nodes/a/{prefix}x.details"));
+        std::fs::write(&left, b"x").expect("file");
+        assert_eq!(
+            world.files().into_iter().collect::<Vec<_>>(),
+            vec![left.display().to_string()]
+        );
         let _ = std::fs::remove_dir_all(&root);
     }
 }

@@ -3,6 +3,7 @@
 pub mod acquire;
 pub mod analyze;
 pub mod demo;
+pub mod input_check;
 pub mod modal;
 pub mod process;
 pub mod recover;

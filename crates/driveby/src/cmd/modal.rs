@@ -53,10 +53,10 @@ pub fn run(args: &ModalArgs) -> Result<()> {
         .take(args.modes.max(1))
         .collect();
     if args.json {
-        println!("{}", serde_json::json!({ "frequencies_hz": f }));
+        outln!("{}", serde_json::json!({ "frequencies_hz": f }))?;
     } else {
         let p = &bridge.beam.properties;
-        println!(
+        outln!(
             "bridge: {} m, {} elements, E = {:.3e} Pa, mu = {:.0} kg/m, J = {:.4} m^4, {} crack(s)",
             p.span_m,
             p.elements,
@@ -64,9 +64,9 @@ pub fn run(args: &ModalArgs) -> Result<()> {
             p.mass_per_length_kgpm,
             p.second_moment_m4,
             cfg.cracks.len()
-        );
+        )?;
         for (j, fj) in f.iter().enumerate() {
-            println!("f{} = {fj:.4} Hz", j + 1);
+            outln!("f{} = {fj:.4} Hz", j + 1)?;
         }
     }
     Ok(())

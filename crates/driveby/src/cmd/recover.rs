@@ -17,14 +17,14 @@ pub struct RecoverArgs {
 
 pub fn run(args: &RecoverArgs) -> Result<()> {
     let report = recover(&args.input, &args.output)?;
-    println!(
+    outln!(
         "recovered {} messages from {} into {}",
         report.messages,
         args.input.display(),
         args.output.display()
-    );
+    )?;
     if let Some(why) = report.stopped {
-        println!("reading stopped at the damaged tail: {why}");
+        outln!("reading stopped at the damaged tail: {why}")?;
     }
     Ok(())
 }

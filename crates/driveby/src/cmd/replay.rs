@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use driveby_acquire::core::{AcquireCore, CoreConfig};
 use driveby_acquire::daemon::{NoSupervisor, RunOptions, Sinks, run as run_loop};
@@ -19,6 +19,7 @@ use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_acquire::source::{FrameSource, SourceEvent};
 
 use crate::cmd::acquire::{LogFormat, init_logging, load};
+use crate::exit_code::Code;
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
@@ -131,7 +132,10 @@ impl FrameSource for Shifted {
 pub fn run(args: &ReplayArgs) -> Result<()> {
     init_logging(args.log);
     if !(args.gap_s.is_finite() && args.gap_s >= 0.0) {
-        bail!("--gap-s must be a non-negative number of seconds");
+        fail!(
+            Code::Usage,
+            "--gap-s must be a non-negative number of seconds"
+        );
     }
     let loaded = load(args.config.as_deref(), None)?;
     let ReplayTarget::Ipc = args.to;

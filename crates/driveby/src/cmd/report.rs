@@ -6,10 +6,12 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use driveby_process::store::{HistoryRow, Store};
 use plotters::prelude::*;
+
+use crate::exit_code::Code;
 
 const SIZE: (u32, u32) = (900, 500);
 
@@ -34,13 +36,14 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         .with_context(|| format!("opening the results store {}", args.db.display()))?;
     let rows = store.history(&args.bridge).context("reading the history")?;
     if rows.is_empty() {
-        bail!(
+        fail!(
+            Code::DataErr,
             "no crossings of bridge {} in {}",
             args.bridge,
             args.db.display()
         );
     }
-    println!(
+    outln!(
         "{:>5} {:>16} {:<11} {:>5} {:>7} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  flags",
         "id",
         "t_enter_ns",
@@ -54,9 +57,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         "stat",
         "thresh",
         "warn"
-    );
+    )?;
     for r in &rows {
-        println!(
+        outln!(
             "{:>5} {:>16} {:<11} {:>5} {:>7.2} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  {}",
             r.id,
             r.t_enter_ns,
@@ -76,7 +79,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
                 None => "-",
             },
             r.flags.as_deref().unwrap_or("-")
-        );
+        )?;
     }
     let Some(out) = &args.out else { return Ok(()) };
     write_plots(&store, &args.bridge, &rows, out, args.crossing)
@@ -101,7 +104,7 @@ pub fn write_plots(
         .and_then(|b| b.band());
     let trend = out.join(format!("{}-trend.png", bridge));
     trend_plot(&trend, bridge, rows, band)?;
-    println!("trend plot: {}", trend.display());
+    outln!("trend plot: {}", trend.display())?;
     let id = crossing.or_else(|| {
         rows.iter()
             .rev()
@@ -113,7 +116,10 @@ pub fn write_plots(
             .report(id)?
             .with_context(|| format!("no crossing {id} in the store"))?;
         let Some(psd) = report.psd else {
-            bail!("crossing {id} has no PSD (incomplete crossing)");
+            fail!(
+                Code::DataErr,
+                "crossing {id} has no PSD (incomplete crossing)"
+            );
         };
         let path = out.join(format!("{}-psd-{id}.png", bridge));
         let points: Vec<(f64, f64)> = psd
@@ -132,7 +138,7 @@ pub fn write_plots(
             &points,
             band,
         )?;
-        println!("PSD plot: {}", path.display());
+        outln!("PSD plot: {}", path.display())?;
     }
     Ok(())
 }

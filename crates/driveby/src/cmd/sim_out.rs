@@ -74,6 +74,6 @@ pub fn transmit(
         tx.send(&frame)?;
         sent += 1;
     }
-    println!("sent {sent} frames on {iface}");
+    outln!("sent {sent} frames on {iface}")?;
     Ok(())
 }

@@ -14,14 +14,16 @@ use driveby_vbi::{RoadSurface, Scenario, Scheme, Simulated, VehicleConfig, Vehic
 use crate::bridge_args::BridgeArgs;
 use crate::cmd::sim_out;
 use crate::crossing_csv;
+use crate::exit_code::{Code, Failure, StdoutError};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     /// Scenario file (TOML); the built-in default crossing when absent.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Write the crossing here: FILE.csv (columns) or FILE.mcap (the topics of a recording plus
-    /// /sim/truth, frames encoded by the DBC and decoded again).
+    /// Write the crossing here: FILE.csv (columns), `-` (the CSV on standard output, the
+    /// summary on standard error) or FILE.mcap (the topics of a recording plus /sim/truth,
+    /// frames encoded by the DBC and decoded again).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Transmit the crossing as CAN frames on this interface (e.g. vcan0).
@@ -79,7 +81,7 @@ pub fn scenario_from(args: &SimulateArgs) -> Result<(Scenario, Option<String>)> 
             let source = format!("scenario file {}", path.display());
             // Validation happens after the overrides, so a flag can repair a bad value.
             toml::from_str::<Scenario>(&text)
-                .map_err(|e| anyhow::anyhow!("cannot parse {source}: {e}"))?
+                .map_err(|e| Failure::error(Code::Config, format!("cannot parse {source}: {e}")))?
         }
         None => Scenario::default_crossing()?,
     };
@@ -152,6 +154,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
         {
             sim_out::write_mcap(path, &streamed, csv.clone())?;
+        } else if path == Path::new("-") {
+            let mut w = BufWriter::new(std::io::stdout().lock());
+            crossing_csv::write(&mut w, &sim.crossing)
+                .and_then(|()| std::io::Write::flush(&mut w))
+                .map_err(StdoutError)?;
         } else {
             write_csv(path, &sim)?;
         }
@@ -159,11 +166,21 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(iface) = &args.can {
         sim_out::transmit(iface, &streamed, csv.clone(), args.realtime)?;
     }
-    let summary = summarize(&scenario, &sim, elapsed_s, args.out.as_deref());
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+    let to_stdout = args.out.as_deref() == Some(Path::new("-"));
+    let written = args.out.as_deref().filter(|_| !to_stdout);
+    let summary = summarize(&scenario, &sim, elapsed_s, written);
+    let lines = if args.json {
+        vec![serde_json::to_string_pretty(&summary)?]
     } else {
-        print_summary(&summary);
+        summary_lines(&summary)
+    };
+    for line in lines {
+        // With the CSV on standard output, the summary goes beside it on standard error.
+        if to_stdout {
+            eprintln!("{line}");
+        } else {
+            outln!("{line}")?;
+        }
     }
     Ok(())
 }
@@ -224,9 +241,11 @@ fn summarize(
     })
 }
 
-fn print_summary(v: &serde_json::Value) {
+/// The summary's lines.
+fn summary_lines(v: &serde_json::Value) -> Vec<String> {
+    let mut lines = Vec::new();
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-    println!(
+    lines.push(format!(
         "{} over a {} m bridge (f1 = {:.3} Hz, {} damping {} %), road {}, {} m/s",
         v["vehicle"].as_str().unwrap_or("?"),
         f("span_m"),
@@ -235,31 +254,32 @@ fn print_summary(v: &serde_json::Value) {
         f("damping_percent"),
         v["road"].as_str().unwrap_or("?"),
         f("speed_mps"),
-    );
-    println!(
+    ));
+    lines.push(format!(
         "{} samples at {} Hz ({:.2} s simulated in {:.1} ms)",
         v["samples"],
         f("fs_hz"),
         f("duration_s"),
         f("wall_time_s") * 1e3
-    );
-    println!(
+    ));
+    lines.push(format!(
         "mid-span: min deflection {:.3} mm, peak acceleration {:.3} m/s^2",
         f("min_midspan_disp_m") * 1e3,
         f("peak_midspan_accel_mps2")
-    );
+    ));
     if let Some(axles) = v["axles"].as_array() {
         for a in axles {
-            println!(
+            lines.push(format!(
                 "axle {} ({:.1} m): peak acceleration {:.3} m/s^2, min contact force {:.1} kN",
                 a["axle"],
                 a["offset_m"].as_f64().unwrap_or(f64::NAN),
                 a["peak_accel_mps2"].as_f64().unwrap_or(f64::NAN),
                 a["min_contact_force_n"].as_f64().unwrap_or(f64::NAN) / 1e3
-            );
+            ));
         }
     }
     if let Some(p) = v["csv"].as_str() {
-        println!("wrote {p}");
+        lines.push(format!("wrote {p}"));
     }
+    lines
 }
