@@ -22,6 +22,8 @@ use run_clock::{RunClock, RunClockConfig, TimeJump};
 use speed::{SpeedDecision, SpeedPriority, SpeedSelector};
 use status::StatusGuard;
 
+/// Notices kept for a caller that does not take them; counters keep counting beyond this.
+const MAX_NOTICES: usize = 256;
 /// A GNSS velocity frame pairs with a position frame at most this much older, ns.
 const GNSS_PAIR_NS: u64 = 200_000_000;
 
@@ -216,15 +218,22 @@ impl AcquireCore {
         self.speed.chosen()
     }
 
-    /// Takes what happened since the last call that deserves a log line.
+    /// Takes what happened since the last call that deserves a log line (at most 256; the
+    /// counters hold the totals).
     pub fn take_notices(&mut self) -> Vec<Notice> {
         std::mem::take(&mut self.notices)
+    }
+
+    fn notice(&mut self, n: Notice) {
+        if self.notices.len() < MAX_NOTICES {
+            self.notices.push(n);
+        }
     }
 
     fn follow(&mut self, t_ns: u64) {
         if let Some(jump) = self.run_clock.follow(t_ns) {
             self.counters.time_jumps += 1;
-            self.notices.push(Notice::TimeJump(jump));
+            self.notice(Notice::TimeJump(jump));
         }
         let now = self.now_ns();
         self.start_ns.get_or_insert(now);
@@ -299,7 +308,7 @@ impl AcquireCore {
                     }
                     SpeedDecision::Switched { from, to } => {
                         self.counters.speed_source_switches += 1;
-                        self.notices.push(Notice::SpeedSource { from, to, t_ns });
+                        self.notice(Notice::SpeedSource { from, to, t_ns });
                     }
                     SpeedDecision::Use => {}
                 }
@@ -339,14 +348,12 @@ impl AcquireCore {
             Err(conflict) => {
                 n.stats.status_rejected += 1;
                 self.counters.status_rejected += 1;
-                if n.stats.conflict != Some(conflict) {
-                    self.notices.push(Notice::StatusConflict {
-                        node: n.stats.node,
-                        id,
-                        conflict,
-                    });
-                }
+                let changed = n.stats.conflict != Some(conflict);
                 n.stats.conflict = Some(conflict);
+                let node = n.stats.node;
+                if changed {
+                    self.notice(Notice::StatusConflict { node, id, conflict });
+                }
             }
         }
     }

@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use driveby_acquire::core::{AcquireCore, Output};
+use driveby_acquire::core::{AcquireCore, Notice, Output};
 use driveby_acquire::daemon::{NoSupervisor, RunOptions, Sinks, run};
 use driveby_acquire::health::{HealthReport, StatusConflict};
 use driveby_acquire::recorder::Recorder;
@@ -128,7 +128,7 @@ fn two_speed_senders_are_never_mixed() {
         brakes = ccvs(&mut log, t + 50 * MS, 0x0B, 16.2);
         ccvs(&mut log, t + 70 * MS, 0xC8, 7.0);
     }
-    let (core, out, health) = replay(&log, "speed");
+    let (mut core, out, health) = replay(&log, "speed");
     let speeds: Vec<(u64, f64)> = out
         .iter()
         .filter_map(|o| match o {
@@ -160,6 +160,16 @@ fn two_speed_senders_are_never_mixed() {
     assert_eq!(health.msg.speed_source_address, Some(0x0B));
     assert_eq!(health.msg.speed_other_sources, 169);
     assert_eq!(health.msg.speed_source_switches, 2);
+    // And the daemon is told, to log each switch.
+    let switches: Vec<(Option<u8>, u8)> = core
+        .take_notices()
+        .into_iter()
+        .filter_map(|n| match n {
+            Notice::SpeedSource { from, to, .. } => Some((from, to)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(switches, vec![(None, 0x00), (Some(0x00), 0x0B)]);
     // What averaging would have given: (5.7 + 16.2) / 2 = 10.95 m/s; nothing of the sort.
     assert!(speeds.iter().all(|&(_, v)| (v - 10.95).abs() > 1.0));
 }
@@ -200,7 +210,7 @@ fn foreign_status_frames_are_not_our_nodes_status() {
     // candump logs are in time order.
     let mut lines: Vec<&str> = log.lines().collect();
     lines.sort_by_key(|l| l[1..l.find(')').expect("timestamp")].to_owned());
-    let (core, _, h) = replay(&(lines.join("\n") + "\n"), "foreign-mixed");
+    let (mut core, _, h) = replay(&(lines.join("\n") + "\n"), "foreign-mixed");
     for id in [1u8, 2] {
         let n = h.msg.nodes.iter().find(|n| n.node == id).expect("listed");
         assert_eq!(
@@ -223,6 +233,16 @@ fn foreign_status_frames_are_not_our_nodes_status() {
     }
     assert_eq!(core.counters().status_rejected, 100);
     assert_eq!(h.msg.status_rejected, 100);
+    // One notice per node (the reason did not change), naming the id the frames came on.
+    let notices: Vec<(u8, u32)> = core
+        .take_notices()
+        .into_iter()
+        .filter_map(|n| match n {
+            Notice::StatusConflict { node, id, .. } => Some((node, id)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(notices, vec![(1, 0x310), (2, 0x311)]);
 }
 
 /// `/acquire/health` messages of a recording.
