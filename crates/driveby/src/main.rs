@@ -1,7 +1,7 @@
 //! `driveby`: the one user-facing command of the drive-by bridge monitoring system.
 
-// Every print goes through `outln!`, so a closed pipe is an error, never a panic.
-#![deny(clippy::print_stdout)]
+// Every print goes through `outln!` or `errln!`, so a closed pipe is never a panic.
+#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 #[macro_use]
 mod exit_code;
@@ -87,7 +87,7 @@ fn main() -> ExitCode {
         Err(err) => {
             let code = exit_code::classify(&err);
             if code != Code::BrokenPipe {
-                eprintln!("error: {}", exit_code::one_line(&err));
+                errln!("error: {}", exit_code::one_line(&err));
             }
             ExitCode::from(code.status())
         }

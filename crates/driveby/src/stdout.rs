@@ -1,6 +1,8 @@
-//! Standard output that never panics: `println!` panics when the reader has gone (`| head`),
-//! so every command prints through [`outln!`], which returns the failure as a
-//! [`StdoutError`]; `main` ends a command whose reader closed the pipe quietly with status 141.
+//! Standard output and error that never panic: `println!` and `eprintln!` panic when the
+//! reader has gone (`| head`), so every command prints through [`outln!`], which returns the
+//! failure as a [`StdoutError`] (`main` ends a command whose reader closed the pipe quietly
+//! with status 141), and through [`errln!`], which drops what a closed standard error cannot
+//! take: there is nowhere left to say it.
 
 use std::fmt;
 use std::io::Write;
@@ -15,6 +17,19 @@ macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::stdout::line(format_args!($($arg)*))
     };
+}
+
+/// `eprintln!` that ignores a closed or failing standard error instead of panicking.
+macro_rules! errln {
+    ($($arg:tt)*) => {
+        $crate::stdout::err_line(format_args!($($arg)*))
+    };
+}
+
+/// Writes one line to standard error, ignoring failure.
+pub fn err_line(args: fmt::Arguments<'_>) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_fmt(args).and_then(|()| err.write_all(b"\n"));
 }
 
 /// Writes one line to standard output.

@@ -263,6 +263,36 @@ fn a_reader_that_closes_the_pipe_ends_the_command_quietly() {
 }
 
 #[test]
+fn a_closed_standard_error_does_not_turn_an_error_into_a_panic() {
+    let dir = scratch("stderr");
+    let missing = dir.join("absent.mcap");
+    let mut child = driveby()
+        .arg("analyze")
+        .arg(&missing)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("driveby starts");
+    // Close the read end before driveby writes its error line.
+    drop(child.stderr.take());
+    let status = child.wait().expect("driveby ends");
+    assert_eq!(status.code(), Some(66), "{status}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_on_a_missing_database_is_66_and_creates_none() {
+    let dir = scratch("report");
+    let db = dir.join("absent.sqlite");
+    let got = run(driveby()
+        .args(["report", "--bridge", "demo-15m", "--db"])
+        .arg(&db));
+    assert_one_line_error("report, missing database", got, 66, &db);
+    assert!(!db.exists(), "no empty database made");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn simulate_to_standard_output_is_the_csv_alone() {
     let (status, stdout, stderr) = run(driveby().args(["simulate", "--out", "-", "--tail-s", "0"]));
     assert_eq!(status, Some(0), "{stderr}");

@@ -159,14 +159,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         let summary =
             feed_file(path, &mut processor).with_context(|| format!("analysing {name}"))?;
         if let Some(why) = summary.truncated {
-            eprintln!(
+            errln!(
                 "warning: {why}; analysed the {} messages before it",
                 summary.messages
             );
             problems.push(why);
         }
         if summary.bad_messages > 0 {
-            eprintln!(
+            errln!(
                 "warning: {name}: {} messages did not decode",
                 summary.bad_messages
             );
@@ -184,7 +184,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         );
     }
     if count == 0 {
-        eprintln!("no crossings of a configured bridge found");
+        errln!("no crossings of a configured bridge found");
     }
     if !problems.is_empty() {
         fail!(

@@ -32,6 +32,14 @@ pub struct ReportArgs {
 }
 
 pub fn run(args: &ReportArgs) -> Result<()> {
+    // Opening would create an empty database where none is.
+    if !args.db.is_file() {
+        fail!(
+            Code::NoInput,
+            "{}: no results database there",
+            args.db.display()
+        );
+    }
     let store = Store::open(&args.db)
         .with_context(|| format!("opening the results store {}", args.db.display()))?;
     let rows = store.history(&args.bridge).context("reading the history")?;

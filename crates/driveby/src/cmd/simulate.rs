@@ -177,7 +177,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     for line in lines {
         // With the CSV on standard output, the summary goes beside it on standard error.
         if to_stdout {
-            eprintln!("{line}");
+            errln!("{line}");
         } else {
             outln!("{line}")?;
         }
