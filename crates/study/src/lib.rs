@@ -7,6 +7,7 @@
 //! | [`paper`] | `driveby study paper`: the paper's experiments, figures and a claim-by-claim report |
 //! | [`detection`] | `driveby study detection`: how many crossings it takes to detect a damping change |
 //! | [`plot_style`] | the bundled font and series colours of every PNG |
+//! | [`shipped`] | the processor's own analysis on a simulated crossing: every "as shipped" number |
 //! | [`rng`] | keyed seeds: every random draw from the identity of what it is for |
 //!
 //! The `driveby` command parses [`StudyArgs`] and calls [`run`].
@@ -15,6 +16,7 @@ pub mod detection;
 pub mod paper;
 pub mod plot_style;
 pub mod rng;
+pub mod shipped;
 
 use std::path::PathBuf;
 
