@@ -421,6 +421,51 @@ mod tests {
     }
 
     #[test]
+    fn mutated_lines_never_panic() {
+        // A deterministic stand-in for the fuzz target: every byte of valid lines replaced,
+        // deleted or duplicated, plus truncations.
+        let seeds: [&[u8]; 4] = [
+            b"(1700000000.000150) can0 118##1000102030405060708090A0B0C0D0E0F",
+            b"(0.1)  can0  RX - -  18FEF100   [08]  FF 00 14 FF FF FF FF FF",
+            b"(1.0) can0 123#R5 T",
+            b"(0.1)  can0  20000040   [8]  00 00 00 00 00 00 00 00   ERRORFRAME",
+        ];
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        const TABLE: &[u8] = b" ()#[].R_0123456789ABCDEFxz\xff";
+        let mut parsed = 0;
+        for seed in seeds {
+            for cut in 0..=seed.len() {
+                let _ = parse_line(&seed[..cut]);
+            }
+            for _ in 0..2000 {
+                let mut line = seed.to_vec();
+                for _ in 0..1 + next() % 3 {
+                    let at = (next() % line.len() as u64) as usize;
+                    let byte = TABLE[(next() % TABLE.len() as u64) as usize];
+                    match next() % 3 {
+                        0 => line[at] = byte,
+                        1 => {
+                            line.remove(at);
+                        }
+                        _ => line.insert(at, byte),
+                    }
+                    if line.is_empty() {
+                        line.push(b'(');
+                    }
+                }
+                parsed += usize::from(parse_line(&line).is_ok());
+            }
+        }
+        assert!(parsed > 0, "some mutations still parse");
+    }
+
+    #[test]
     fn special_frames_and_errors() {
         assert_eq!(
             parse_line(b"(1.0) can0 123#R5").map(|r| r.frame),
