@@ -13,6 +13,8 @@
 //! - [`speed_weighted_change`]: the speed-matched residuals averaged with weights that trust
 //!   each current crossing as much as the baseline's own scatter at that speed allows (near a
 //!   cancellation speed the indicator scatters several times more than elsewhere).
+//! - [`gross_outliers`]: the baseline crossings far outside the scatter of their neighbours in
+//!   speed, to be kept out of a baseline.
 
 use serde::{Deserialize, Serialize};
 
@@ -517,4 +519,79 @@ fn weighted_residuals(
         variances.push(local.max(floor));
     }
     Ok((residuals, variances))
+}
+
+/// Gross outliers of a baseline: each crossing's leave-one-out residual
+/// ([`leave_one_out_residuals`]) over a robust local scale, the median absolute residual of the
+/// `max(5, n / 3)` other crossings nearest in speed over 0.6745 (a normal's median absolute
+/// value in sigmas), so a cancellation speed's wider scatter is not taken for outliers; the
+/// local scale is floored at 0.7 of the whole baseline's (a median of a few residuals is
+/// itself noisy, and a low one would make a normal crossing look far out). The worst crossing
+/// beyond `cut_sigmas` is excluded and the rest screened again (an outlier also inflates its
+/// neighbours' residuals, which its removal restores), at most `max_excluded` times. Returns
+/// the excluded crossings' indices in the order found. Needs 10 crossings: with fewer there are
+/// not enough neighbours for a local scale, and nothing is excluded.
+pub fn gross_outliers(
+    values: &[f64],
+    speeds_mps: &[f64],
+    cut_sigmas: f64,
+    max_excluded: usize,
+) -> Result<Vec<usize>> {
+    check_pairs(["values", "speeds_mps"], values, speeds_mps)?;
+    crate::error::check_positive("cut_sigmas", cut_sigmas)?;
+    let mut keep: Vec<usize> = (0..values.len()).collect();
+    let mut excluded = Vec::new();
+    while excluded.len() < max_excluded && keep.len() >= MIN_SCREENED {
+        let v: Vec<f64> = keep.iter().map(|&i| values[i]).collect();
+        let s: Vec<f64> = keep.iter().map(|&i| speeds_mps[i]).collect();
+        let r = leave_one_out_residuals(&v, &s)?;
+        let m = r.len();
+        let k = (m / 3).max(5).min(m - 1);
+        let mut all: Vec<f64> = r.iter().map(|x| x.abs()).collect();
+        all.sort_by(f64::total_cmp);
+        let floor = LOCAL_SCALE_FLOOR * median_sorted(&all) / 0.6745;
+        let mut worst: Option<(usize, f64)> = None;
+        let mut near: Vec<(f64, f64)> = Vec::with_capacity(m);
+        for i in 0..m {
+            near.clear();
+            near.extend(
+                (0..m)
+                    .filter(|&j| j != i)
+                    .map(|j| ((s[j] - s[i]).abs(), r[j].abs())),
+            );
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut abs: Vec<f64> = near[..k].iter().map(|p| p.1).collect();
+            abs.sort_by(f64::total_cmp);
+            let scale = (median_sorted(&abs) / 0.6745).max(floor);
+            let z = match (r[i].abs(), scale) {
+                (0.0, _) => 0.0,
+                (a, sc) if sc > 0.0 => a / sc,
+                _ => f64::INFINITY,
+            };
+            if worst.is_none_or(|(_, w)| z > w) {
+                worst = Some((i, z));
+            }
+        }
+        match worst {
+            Some((i, z)) if z > cut_sigmas => excluded.push(keep.remove(i)),
+            _ => break,
+        }
+    }
+    Ok(excluded)
+}
+
+/// Fewest crossings [`gross_outliers`] screens.
+const MIN_SCREENED: usize = 10;
+
+/// [`gross_outliers`]' local scale is at least this share of the whole baseline's.
+const LOCAL_SCALE_FLOOR: f64 = 0.7;
+
+/// The median of sorted, non-empty `x`.
+fn median_sorted(x: &[f64]) -> f64 {
+    let k = x.len();
+    if k % 2 == 1 {
+        x[k / 2]
+    } else {
+        0.5 * (x[k / 2 - 1] + x[k / 2])
+    }
 }

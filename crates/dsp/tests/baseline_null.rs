@@ -10,7 +10,7 @@
 //! and `split_null_by` gives the same splits as `split_null`.
 
 use driveby_dsp::normalise::{
-    leave_one_out_residuals, sensitivity_weighted_change, speed_matched_change,
+    gross_outliers, leave_one_out_residuals, sensitivity_weighted_change, speed_matched_change,
     speed_weighted_change, split_null, split_null_by,
 };
 use driveby_dsp::roc::{count_above, threshold_at_far};
@@ -241,4 +241,64 @@ fn split_null_by_gives_the_splits_of_split_null() {
         .expect("b");
         assert_eq!(a, b, "m = {m}");
     }
+}
+
+/// A baseline of `n` crossings from the model whose scatter is 0.4 below 19.5 m/s (a
+/// cancellation speed) and 0.1 above.
+fn wide_narrow_baseline(n: usize, r: &mut Draws) -> (Vec<f64>, Vec<f64>) {
+    let speeds: Vec<f64> = (0..n).map(|_| 18.0 + 4.0 * r.uniform()).collect();
+    let values = speeds
+        .iter()
+        .map(|&v| {
+            let sd = if v < 19.5 { 0.4 } else { 0.1 };
+            (1.3 * v).sin() + sd * r.normal()
+        })
+        .collect();
+    (values, speeds)
+}
+
+#[test]
+fn the_outlier_screen_finds_a_gross_outlier_and_spares_clean_baselines() {
+    const TRIALS: usize = 1000;
+    // The processor's cut (driveby_process::baseline::OUTLIER_CUT_SIGMAS) and budget.
+    let (cut, max_excluded) = (8.0, 5);
+    let mut r = Draws(0x0071_1e55_0000_0001);
+    // Clean baselines: the wide scatter below 19.5 m/s is judged on its own local scale. The
+    // leave-one-out residuals over a scale from a few neighbours are heavier-tailed than a
+    // normal (measured over these trials: a cut of 6 excluded 49 good crossings), which is why
+    // the cut is 8: 10 good crossings in 1000 baselines here, where the scatter jumps four-fold
+    // at one speed, and 1 with one scatter throughout (0.1 everywhere).
+    let mut excluded = 0;
+    for _ in 0..TRIALS {
+        let (v, s) = wide_narrow_baseline(50, &mut r);
+        excluded += gross_outliers(&v, &s, cut, max_excluded)
+            .expect("screen")
+            .len();
+    }
+    eprintln!("outlier screen: {excluded} crossings excluded from {TRIALS} clean baselines of 50");
+    assert!(excluded <= TRIALS / 50, "{excluded} excluded");
+    // One crossing 3.0 low in the narrow stretch (30 of its sigmas, 7.5 of the wide ones): found,
+    // and only it, wherever it sits.
+    for at in [0, 17, 49] {
+        let (mut v, mut s) = wide_narrow_baseline(50, &mut r);
+        s[at] = 20.5;
+        v[at] = (1.3f64 * 20.5).sin() - 3.0;
+        assert_eq!(
+            gross_outliers(&v, &s, cut, max_excluded).expect("screen"),
+            vec![at]
+        );
+    }
+    // Two of them: both, worst first, and no more than the budget.
+    let (mut v, mut s) = wide_narrow_baseline(50, &mut r);
+    (s[3], v[3]) = (21.0, (1.3f64 * 21.0).sin() - 2.0);
+    (s[30], v[30]) = (20.2, (1.3f64 * 20.2).sin() + 4.0);
+    assert_eq!(gross_outliers(&v, &s, cut, 5).expect("screen"), vec![30, 3]);
+    assert_eq!(gross_outliers(&v, &s, cut, 1).expect("screen"), vec![30]);
+    // Too few crossings for a local scale: nothing is excluded; mismatched input is an error.
+    assert!(
+        gross_outliers(&v[..9], &s[..9], cut, 5)
+            .expect("screen")
+            .is_empty()
+    );
+    assert!(gross_outliers(&v, &s[..9], cut, 5).is_err());
 }

@@ -16,11 +16,19 @@
 //! same statistic over splits of the baseline into a pseudo-baseline and a pseudo-current set
 //! of the same size (driveby_dsp::normalise::split_null). No distribution is assumed;
 //! the splits are fixed by the bridge id, so live and offline runs raise the same alarms.
+//!
+//! One gross outlier in a baseline (another truck, a crossing the detector cut wrong, a truck
+//! braking on the deck with a clean quality record) would move both: the speed-matched
+//! baseline near its speed and, because it lands in the pseudo-current set of two splits in
+//! five, the threshold. So when a baseline is complete its crossings are screened
+//! (driveby_dsp::normalise::gross_outliers): a crossing more than [`OUTLIER_CUT_SIGMAS`] robust
+//! local sigmas from the speed-matched baseline of the others is excluded and counted, and the
+//! baseline fills up again from the next crossings; at most [`MAX_EXCLUDED_SHARE`] of it.
 
 use std::collections::{HashMap, VecDeque};
 
 use driveby_dsp::normalise::{
-    partition, sensitivity_weighted_change, speed_matched_baseline, split_null_by,
+    gross_outliers, partition, sensitivity_weighted_change, speed_matched_baseline, split_null_by,
 };
 use driveby_dsp::roc::threshold_at_far;
 use driveby_dsp::stats::summarize;
@@ -32,6 +40,18 @@ use crate::report::CrossingReport;
 
 /// Splits of the baseline drawn for the alarm threshold (all of them when there are fewer).
 pub const NULL_DRAWS: usize = 2000;
+
+/// A baseline crossing farther than this from the speed-matched baseline of the others, in
+/// robust local sigmas, is excluded. Leave-one-out residuals over a scale read from a few
+/// neighbours have heavier tails than a normal: on simulated clean 50-crossing baselines
+/// (crates/dsp/tests/baseline_null.rs) a cut of 6 excluded 49 good crossings in 1000 baselines,
+/// 8 excludes 10 where the scatter jumps four-fold at a cancellation speed and 1 where it is
+/// even. A gross outlier (another truck or payload, a crossing cut wrong) is tens of sigmas out.
+pub const OUTLIER_CUT_SIGMAS: f64 = 8.0;
+
+/// At most this share of a baseline's size is ever excluded: beyond it the "outliers" are the
+/// bridge's or the fleet's own spread, and the baseline completes with them.
+pub const MAX_EXCLUDED_SHARE: f64 = 0.1;
 
 /// Change statistics of one crossing against its bridge's baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,6 +95,9 @@ pub struct BaselineSnapshot {
     pub recent: Vec<f64>,
     pub recent_speeds_mps: Vec<f64>,
     pub recent_expected_falls: Vec<f64>,
+    /// Crossings excluded from the baseline as gross outliers.
+    #[serde(default)]
+    pub excluded: u32,
 }
 
 impl BaselineSnapshot {
@@ -117,8 +140,39 @@ struct BridgeBaseline {
     speeds: Vec<f64>,
     falls: Vec<f64>,
     recent: VecDeque<Usable>,
+    /// Crossings excluded as gross outliers.
+    excluded: u32,
     /// Alarm threshold per sliding-set size, computed when first needed.
     thresholds: HashMap<usize, f64>,
+}
+
+impl BridgeBaseline {
+    /// Screens a complete baseline of `n` crossings for gross outliers; the excluded ones leave
+    /// it (the next crossings take their places) and are counted.
+    fn screen(&mut self, bridge_id: &str, n: usize) {
+        let budget =
+            ((n as f64 * MAX_EXCLUDED_SHARE) as usize).saturating_sub(self.excluded as usize);
+        if budget == 0 {
+            return;
+        }
+        let Ok(mut out) = gross_outliers(&self.values, &self.speeds, OUTLIER_CUT_SIGMAS, budget)
+        else {
+            return;
+        };
+        out.sort_unstable();
+        for &i in out.iter().rev() {
+            tracing::warn!(
+                bridge = bridge_id,
+                value = self.values[i],
+                speed_mps = self.speeds[i],
+                "baseline crossing excluded as a gross outlier"
+            );
+            self.values.remove(i);
+            self.speeds.remove(i);
+            self.falls.remove(i);
+        }
+        self.excluded += out.len() as u32;
+    }
 }
 
 /// Baselines of all bridges.
@@ -192,6 +246,7 @@ impl Baselines {
                     .zip(&s.recent_expected_falls)
                     .map(|((&v, &sp), &f)| (v, sp, f))
                     .collect(),
+                excluded: s.excluded,
                 thresholds: HashMap::new(),
             },
         );
@@ -210,6 +265,7 @@ impl Baselines {
             recent: b.recent.iter().map(|r| r.0).collect(),
             recent_speeds_mps: b.recent.iter().map(|r| r.1).collect(),
             recent_expected_falls: b.recent.iter().map(|r| r.2).collect(),
+            excluded: b.excluded,
         })
     }
 
@@ -237,6 +293,9 @@ impl Baselines {
             b.speeds.push(speed);
             b.falls.push(fall);
             b.thresholds.clear();
+            if b.values.len() == cfg.crossings {
+                b.screen(&report.bridge_id, cfg.crossings);
+            }
             return None;
         }
         b.recent.push_back((value, speed, fall));

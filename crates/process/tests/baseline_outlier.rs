@@ -1,0 +1,173 @@
+//! One gross outlier in a baseline: the screen applied when the baseline is complete
+//! (driveby_process::baseline::OUTLIER_CUT_SIGMAS) excludes and counts it, the baseline fills up
+//! again from the next crossing, and the threshold and the alarms on clean and damped test sets
+//! are the clean baseline's; without the screen both would move.
+//!
+//! The crossings are drawn from a model of the shipped indicator (a smooth, non-linear speed
+//! effect, scatter 0.25 below 19.5 m/s and 0.08 above, an expected fall that grows with speed),
+//! with the test's own generator: the screen is about the baseline's statistics, not the
+//! simulator.
+
+use driveby_process::baseline::{Baselines, alarm_threshold, change_statistic};
+use driveby_process::damping::{DampingIndicator, IndicatorKind};
+use driveby_process::detector::Outcome;
+use driveby_process::report::{CrossingReport, Quality};
+use driveby_wire::config::{BaselineConfig, VehicleConfig};
+
+/// xorshift64* and Box-Muller normals.
+struct Draws(u64);
+
+impl Draws {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// (indicator, speed, expected fall) of one crossing; `rise` is the damping rise in units of
+/// the reference 2 % -> 3 % (the indicator falls by `rise` expected falls).
+fn crossing(r: &mut Draws, rise: f64) -> (f64, f64, f64) {
+    let v = 18.0 + 4.0 * r.uniform();
+    let sd = if v < 19.5 { 0.25 } else { 0.08 };
+    let fall = 0.1 + 0.3 * (v - 18.0) / 4.0;
+    (
+        -24.0 + 0.4 * (1.3 * v).sin() + sd * r.normal() - rise * fall,
+        v,
+        fall,
+    )
+}
+
+fn report(i: usize, (value, speed_mps, fall): (f64, f64, f64)) -> CrossingReport {
+    CrossingReport {
+        bridge_id: "demo-15m".into(),
+        complete: true,
+        outcome: Outcome::Complete,
+        direction: 1,
+        t_enter_ns: i as u64 * 60_000_000_000,
+        t_exit_ns: i as u64 * 60_000_000_000 + 1_000_000_000,
+        t_front_exit_ns: None,
+        t_rear_enter_ns: None,
+        window_start_ns: None,
+        window_end_ns: None,
+        samples: 1000,
+        fs_hz: 1000.0,
+        speed_mps,
+        speed_min_mps: speed_mps,
+        speed_max_mps: speed_mps,
+        lag_s: None,
+        peak_freq_hz: None,
+        peak_psd: None,
+        band_power: None,
+        indicators: None,
+        damping: Some(DampingIndicator {
+            kind: IndicatorKind::ExcitationNorm,
+            value,
+            peak_psd: value.exp(),
+            predicted_peak_psd: Some(1.0),
+            samples: 750,
+            expected_fall: fall,
+        }),
+        quality: Quality::default(),
+        truth: None,
+        change: None,
+        error: None,
+        psd: None,
+    }
+}
+
+/// A baseline learned from `crossings` in order: its (values, speeds, falls) and exclusions.
+fn learn(crossings: &[(f64, f64, f64)]) -> ([Vec<f64>; 3], u32) {
+    let cfg = BaselineConfig::default();
+    let mut b = Baselines::new(cfg, Some(VehicleConfig::truck_trailer()));
+    for (i, &c) in crossings.iter().enumerate() {
+        assert_eq!(b.update(&report(i, c)), None, "still learning");
+    }
+    let s = b.snapshot("demo-15m").expect("a baseline");
+    assert_eq!(s.values.len(), cfg.crossings);
+    ([s.values, s.speeds_mps, s.expected_falls], s.excluded)
+}
+
+/// The alarm threshold for 20 current crossings and the statistic of each test set.
+fn judge(base: &[Vec<f64>; 3], sets: &[Vec<(f64, f64, f64)>]) -> (f64, Vec<f64>) {
+    let [v, s, f] = base;
+    let threshold = alarm_threshold("demo-15m", [v, s, f], 20, 0.05).expect("threshold");
+    let stats = sets
+        .iter()
+        .map(|set| {
+            let col = |k: usize| -> Vec<f64> { set.iter().map(|c| [c.0, c.1, c.2][k]).collect() };
+            change_statistic(v, s, &col(0), &col(1), &col(2)).expect("statistic")
+        })
+        .collect();
+    (threshold, stats)
+}
+
+#[test]
+fn one_gross_outlier_is_screened_out_and_leaves_threshold_and_alarms_unchanged() {
+    let mut r = Draws(0x0b5e_55ed_0000_0016);
+    let clean: Vec<(f64, f64, f64)> = (0..50).map(|_| crossing(&mut r, 0.0)).collect();
+    // The outlier: at 20.5 m/s, 2.0 below the model (25 sigmas of the scatter there; as if the
+    // payload were a third lighter).
+    let (v0, _, f0) = crossing(&mut r, 0.0);
+    let outlier = (v0 - 2.0, 20.5, f0);
+    // Test sets of 20: ten unchanged, ten after a 2 % -> 2.6 % rise (0.6 of the reference).
+    let sets: Vec<Vec<(f64, f64, f64)>> = (0..20)
+        .map(|k| {
+            let rise = if k < 10 { 0.0 } else { 0.6 };
+            (0..20).map(|_| crossing(&mut r, rise)).collect()
+        })
+        .collect();
+
+    let (reference, none) = learn(&clean);
+    assert_eq!(none, 0, "a clean baseline loses nothing");
+    // The outlier arrives as the 26th crossing; the 51st takes its place.
+    let mut with_outlier = clean[..25].to_vec();
+    with_outlier.push(outlier);
+    with_outlier.extend_from_slice(&clean[25..]);
+    let (screened, excluded) = learn(&with_outlier);
+    assert_eq!(excluded, 1);
+    // What the baseline would hold without the screen: the first 50 crossings it saw.
+    let unscreened = [0, 1, 2].map(|k| {
+        with_outlier[..50]
+            .iter()
+            .map(|c| [c.0, c.1, c.2][k])
+            .collect::<Vec<f64>>()
+    });
+
+    let (t_ref, s_ref) = judge(&reference, &sets);
+    let (t_scr, s_scr) = judge(&screened, &sets);
+    let (t_raw, s_raw) = judge(&unscreened, &sets);
+    let alarms = |t: f64, s: &[f64]| s.iter().map(|&x| x > t).collect::<Vec<bool>>();
+    eprintln!("threshold: clean {t_ref:.4}, screened {t_scr:.4}, unscreened {t_raw:.4}");
+    eprintln!("statistics, clean baseline: {s_ref:.3?}");
+    eprintln!("statistics, unscreened:     {s_raw:.3?}");
+    eprintln!("alarms, clean:      {:?}", alarms(t_ref, &s_ref));
+    eprintln!("alarms, unscreened: {:?}", alarms(t_raw, &s_raw));
+    // Screened: the clean baseline's crossings in the clean baseline's order, so the same
+    // threshold, statistics and alarms (tolerance 1e-12, i.e. floating-point equality).
+    assert_eq!(screened, reference);
+    assert!((t_scr - t_ref).abs() <= 1e-12 * t_ref.abs());
+    for (a, b) in s_scr.iter().zip(&s_ref) {
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} against {b}");
+    }
+    assert_eq!(alarms(t_scr, &s_scr), alarms(t_ref, &s_ref));
+    // The clean baseline itself: no alarm on the unchanged sets, every damped set caught.
+    let a_ref = alarms(t_ref, &s_ref);
+    assert!(a_ref[..10].iter().filter(|&&a| a).count() <= 1, "{a_ref:?}");
+    assert!(a_ref[10..].iter().all(|&a| a), "{a_ref:?}");
+    // Unscreened: the threshold more than doubles (the outlier sits in the pseudo-current set of
+    // two splits in five), and most damped sets go unflagged (measured: all ten).
+    assert!(t_raw > 2.0 * t_ref, "{t_raw} against {t_ref}");
+    let caught = alarms(t_raw, &s_raw)[10..].iter().filter(|&&a| a).count();
+    assert!(
+        caught < 5,
+        "{caught} of 10 damped sets caught without the screen"
+    );
+}
