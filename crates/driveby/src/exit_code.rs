@@ -184,13 +184,22 @@ fn io_code(e: &std::io::Error) -> Code {
 }
 
 /// The error's chain on one line, outermost first, each message once: a layer whose text
-/// already ends with its source's (thiserror's `"{what}: {source}"`) does not repeat it.
+/// already ends with its source's (thiserror's `"{what}: {source}"`) does not repeat it, and
+/// a layer that starts by naming what was already named (`"FILE: ..."`) drops that name.
 pub fn one_line(err: &anyhow::Error) -> String {
     let mut parts: Vec<String> = Vec::new();
     for cause in err.chain() {
-        let text = cause.to_string();
+        let mut text = cause.to_string();
         if parts.last().is_some_and(|prev| prev.ends_with(&text)) {
             continue;
+        }
+        let said = parts.join(": ");
+        while let Some((head, rest)) = text.split_once(": ")
+            && !head.is_empty()
+            && !rest.is_empty()
+            && said.contains(head)
+        {
+            text = rest.to_owned();
         }
         parts.push(text);
     }
@@ -218,6 +227,15 @@ mod tests {
             "analysing /nonexistent: reading /nonexistent: No such file or directory (os error 2)"
         );
         assert_eq!(classify(&err), Code::NoInput);
+        let named_twice = anyhow::Error::new(Failure {
+            code: Code::DataErr,
+            message: "/r/x.mcap: not an MCAP file".into(),
+        })
+        .context("cannot read MCAP recording /r/x.mcap");
+        assert_eq!(
+            one_line(&named_twice),
+            "cannot read MCAP recording /r/x.mcap: not an MCAP file"
+        );
     }
 
     #[test]

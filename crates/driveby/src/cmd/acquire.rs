@@ -289,7 +289,7 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
 
 /// Opens the daemon's publishers; a service that already has its publisher means another
 /// daemon is running (iceoryx2 calls it `ExceedsMaxSupportedPublishers`).
-fn open_ipc(ice: &Iceoryx2Config) -> Result<IpcPublisher> {
+pub fn open_ipc(ice: &Iceoryx2Config) -> Result<IpcPublisher> {
     IpcPublisher::open(ice).map_err(|e| {
         if e.reason.contains("ExceedsMaxSupportedPublishers") {
             Failure::error(

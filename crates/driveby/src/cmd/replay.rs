@@ -18,7 +18,7 @@ use driveby_acquire::ipc::IpcPublisher;
 use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_acquire::source::{FrameSource, SourceEvent};
 
-use crate::cmd::acquire::{LogFormat, init_logging, load};
+use crate::cmd::acquire::{LogFormat, init_logging, load, open_ipc};
 use crate::exit_code::Code;
 
 #[derive(Args, Debug)]
@@ -139,7 +139,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     }
     let loaded = load(args.config.as_deref(), None)?;
     let ReplayTarget::Ipc = args.to;
-    let ipc = IpcPublisher::open(&loaded.iceoryx2).context("opening the iceoryx2 services")?;
+    let ipc = open_ipc(&loaded.iceoryx2).context("opening the iceoryx2 services")?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, stop.clone())
@@ -164,8 +164,8 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let mut after_ns = None;
     for path in &args.files {
         let gap_ns = (args.gap_s * 1e9) as u64;
-        let mut source = Shifted::open(path, after_ns, gap_ns)
-            .with_context(|| format!("opening {}", path.display()))?;
+        // The source's error names the file.
+        let mut source = Shifted::open(path, after_ns, gap_ns)?;
         if source.offset_ns > 0 {
             // A separate recording: its node clocks start afresh too.
             core = new_core();
