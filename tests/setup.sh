@@ -28,6 +28,10 @@ _driveby_setup() {
     local wanted=(qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils kmod systemd)
     if ! python3 -c 'import ensurepip' 2>/dev/null; then wanted+=(python3-venv); fi
     local missing=() p
+    if ! command -v dpkg-query >/dev/null; then
+        echo "==> not a Debian system: install by hand the equivalents of ${wanted[*]}"
+        wanted=()
+    fi
     for p in "${wanted[@]}"; do
         dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
             missing+=("$p")
