@@ -1,6 +1,7 @@
 //! Replays of candump logs shaped like a real truck's J1939 bus, each through the candump
 //! source and the core: several ECUs sending CCVS1, another ECU's frames on our status ids,
-//! and frame times that jump (one frame from the future, the wall clock stepped back).
+//! and frame times that jump (one frame from the future, the wall clock stepped back, also on
+//! a live bus, whose health runs on the host's monotonic clock).
 //! Expected values come from the bytes written into the log, not from our codec.
 
 mod common;
@@ -324,5 +325,69 @@ fn a_future_frame_or_the_clock_stepping_back_keeps_health_running() {
         (10.0..12.0).contains(&span_s),
         "health spans {span_s} s of run clock"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A live bus in memory: frames as a socket would deliver them, host-clock health.
+struct LiveBus {
+    frames: std::vec::IntoIter<driveby_acquire::source::RxFrame>,
+}
+
+impl FrameSource for LiveBus {
+    fn next_event(&mut self) -> Result<Option<SourceEvent>, driveby_acquire::SourceError> {
+        Ok(self.frames.next().map(SourceEvent::Frame))
+    }
+    fn iface(&self) -> &str {
+        "live0"
+    }
+    fn is_live(&self) -> bool {
+        true
+    }
+}
+
+#[test]
+fn a_live_bus_whose_wall_clock_steps_back_keeps_its_nodes_alive() {
+    // Kernel timestamps are wall time: 3 s of frames, then the clock steps back an hour.
+    let codec = common::codec();
+    let mut frames = Vec::new();
+    for i in 0..1000u64 {
+        let t = T0 + i * 3 * MS - if i >= 500 { 3600 * S } else { 0 };
+        for node in [1u8, 2] {
+            let a = AccelFrame::new(node, (3 * i) as u16, &[0.1, -0.2, 0.3]).expect("3 samples");
+            let f = codec.encode(&Record::Accel(a)).expect("encodes");
+            frames.push(driveby_acquire::source::RxFrame {
+                t_ns: t + u64::from(node) * 10_000,
+                kind: driveby_acquire::source::RxKind::Data(f),
+            });
+        }
+    }
+    let dir = common::scratch("live-step-back");
+    let rec = dir.join("live.mcap");
+    let mut src = LiveBus {
+        frames: frames.into_iter(),
+    };
+    let mut core = common::core();
+    let mut sinks = Sinks {
+        recorder: Some(Recorder::single_file(
+            &rec,
+            common::recorder_options(),
+            "live0",
+        )),
+        ipc: None,
+    };
+    let opts = RunOptions {
+        realtime: false,
+        health_interval_ns: S,
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let summary = run(&mut src, &mut core, &mut sinks, &opts, &mut NoSupervisor).expect("run");
+    assert_eq!(summary.counters.time_jumps, 1);
+    let health = health_messages(&rec);
+    let last = health.last().expect("the final report");
+    assert_eq!(last.time_jumps, 1);
+    for n in &last.nodes {
+        assert!(!n.silent, "node {} reported silent after the step", n.node);
+        assert_eq!(n.frames, 1000);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
