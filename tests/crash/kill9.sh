@@ -3,7 +3,8 @@
 # kills it with SIGKILL after a random time, recovers every file it left with `driveby recover`,
 # and measures each run with measure.py (frames the daemon's health reported durable but not
 # recovered: must be 0; seconds of frames lost before the kill: at most [record]
-# flush_interval_s plus a chunk's write). Prints one JSON line per run and a summary.
+# flush_interval_s plus a chunk's write; see measure.py for the two ways it is counted).
+# Prints one JSON line per run and a summary.
 # Not part of tests/run.sh: 100 runs take minutes.
 #
 # usage: tests/crash/kill9.sh [RUNS=100] [MAX_KILL_S=20] [PARALLEL=4]
@@ -28,6 +29,9 @@ python3 -c "import mcap" 2>/dev/null || {
 
 work=$(mktemp -d "${TMPDIR:-/tmp}/driveby-kill9.XXXXXX")
 [[ ${KEEP:-0} == 1 ]] || trap 'rm -rf "$work"' EXIT
+# A copy, so that a rebuild during the runs cannot swap the binary under them.
+cp "$driveby" "$work/driveby"
+driveby=$work/driveby
 fw=$root/firmware-config
 cat >"$work/acquire.toml" <<EOF
 dbc = "$fw/driveby.dbc"
@@ -84,6 +88,11 @@ one() {
     local m
     m=$(python3 "$here/measure.py" "$dir/log.jsonl" "$kill_ns" "$start" "${recovered[@]}")
     echo "{\"run\": $i, \"kill_at_s\": $after, \"files\": $files, \"unrecoverable\": $bad, \"m\": $m}"
+    if ((bad > 0)); then
+        # Kept for a look, beside the scratch folder (which goes at the end).
+        cp -r "$dir" "${TMPDIR:-/tmp}/driveby-kill9-unrecoverable-run$i-$$"
+        echo "unrecoverable file kept in ${TMPDIR:-/tmp}/driveby-kill9-unrecoverable-run$i-$$" >&2
+    fi
     [[ ${KEEP:-0} == 1 ]] || rm -rf "$dir"
 }
 export -f one
@@ -96,6 +105,7 @@ import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 loss = [r["m"]["loss_s"] for r in rows if r["m"]["loss_s"] is not None]
 early = [r for r in rows if r["m"]["recovered_frames"] == 0]
+wall = [r["m"]["loss_wall_s"] for r in rows if r["m"]["loss_wall_s"] is not None]
 before_data = sum(1 for r in rows if r["m"]["loss_s"] is None)
 missing = sum(r["m"]["durable_missing"] for r in rows)
 bad = sum(r["unrecoverable"] for r in rows)
@@ -111,5 +121,7 @@ print(json.dumps({
     "frames_durable_but_missing": missing,
     "loss_mean_s": round(sum(loss) / len(loss), 3) if loss else None,
     "loss_max_s": round(max(loss), 3) if loss else None,
+    "loss_wall_mean_s": round(sum(wall) / len(wall), 3) if wall else None,
+    "loss_wall_max_s": round(max(wall), 3) if wall else None,
 }))
 EOF

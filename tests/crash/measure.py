@@ -2,7 +2,13 @@
 "recorder health" line before the kill: frames durable, and the data time beside the log's
 wall time) and the recovered files (with the python `mcap` package, independently of the Rust
 reader), and prints one JSON line: frames recovered, frames reported durable but missing, and
-the loss window in seconds between the last recovered frame and the kill.
+the loss window in seconds between the last recovered frame and the kill, two ways:
+
+- loss_s: up to the data time of the last health line before the kill, plus one health
+  interval. Frames up to there existed, so this is what was lost (to within the interval).
+- loss_wall_s: up to the kill's wall time, mapped to data time through the last health line.
+  It also counts stretches in which the source produced nothing (the simulator computing its
+  next crossing), so it is an upper bound.
 
 usage: measure.py LOG KILL_WALL_NS START_WALL_NS RECOVERED.mcap..."""
 
@@ -50,22 +56,26 @@ def main(log, kill_ns, start_ns, recovered, health_interval_s=0.1):
     first, last = health_lines(log)
     n, last_t = frames(recovered)
     durable = last[1]["frames_durable"] if last else 0
+    interval_ns = int(health_interval_s * 1e9)
     if last:
         # Data time runs at wall rate under --realtime; the health line pins their offset.
         data_at_kill = kill_ns - (last[0] - last[1]["t_ns"])
+        data_known = last[1]["t_ns"] + interval_ns
         # Nothing recovered: everything since the stream began is lost. The first health
         # line comes one interval of data time after the first frame.
-        since = last_t if last_t is not None else first[1]["t_ns"] - int(health_interval_s * 1e9)
-        loss_s = (data_at_kill - since) / 1e9
+        since = last_t if last_t is not None else first[1]["t_ns"] - interval_ns
+        loss_s = max(0, min(data_known, data_at_kill) - since) / 1e9
+        loss_wall_s = (data_at_kill - since) / 1e9
     else:
         # Killed within the first health interval of data, or before any data at all.
-        loss_s = None
+        loss_s = loss_wall_s = None
     print(json.dumps({
         "kill_after_s": (kill_ns - start_ns) / 1e9,
         "recovered_frames": n,
         "reported_durable": durable,
         "durable_missing": max(0, durable - n),
         "loss_s": loss_s,
+        "loss_wall_s": loss_wall_s,
     }))
 
 
