@@ -160,7 +160,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             feed_file(path, &mut processor).with_context(|| format!("analysing {name}"))?;
         if let Some(why) = summary.truncated {
             errln!(
-                "warning: {why}; analysed the {} messages before it",
+                "warning: {why}; {} damaged record(s) skipped, {} messages analysed",
+                summary.corrupt_records,
                 summary.messages
             );
             problems.push(why);

@@ -1,5 +1,6 @@
-//! `driveby recover IN OUT`: turns a truncated recording (recorder killed, power cut) into a
-//! valid MCAP file holding every message of its complete chunks.
+//! `driveby recover IN OUT`: turns a truncated or damaged recording (recorder killed, power
+//! cut, bad sectors) into a valid MCAP file holding every message of its chunks that validate,
+//! and its metadata.
 
 use std::path::PathBuf;
 
@@ -18,13 +19,23 @@ pub struct RecoverArgs {
 pub fn run(args: &RecoverArgs) -> Result<()> {
     let report = recover(&args.input, &args.output)?;
     outln!(
-        "recovered {} messages from {} into {}",
+        "recovered {} messages and {} metadata records from {} into {}",
         report.messages,
+        report.metadata,
         args.input.display(),
         args.output.display()
     )?;
-    if let Some(why) = report.stopped {
-        outln!("reading stopped at the damaged tail: {why}")?;
+    if report.corrupt > 0 {
+        outln!("{} damaged record(s):", report.corrupt)?;
+        for what in &report.damage {
+            outln!("  {what}")?;
+        }
+        if report.corrupt > report.damage.len() as u64 {
+            outln!(
+                "  ... and {} more",
+                report.corrupt - report.damage.len() as u64
+            )?;
+        }
     }
     Ok(())
 }

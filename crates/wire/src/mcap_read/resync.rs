@@ -32,9 +32,11 @@ impl<R: Read + Seek> McapReader<R> {
         let mut header = [0u8; RECORD_HEADER_LEN];
         header[0] = op::CHUNK;
         header[1..].copy_from_slice(&real.to_le_bytes());
+        let first = self.queue.len();
         if self.take_chunk(offset, header, &body, true).is_err() {
             return Ok(false);
         }
+        // Reported before the chunk's messages: the damage comes first in the file.
         self.corrupt(
             offset,
             format!(
@@ -42,6 +44,9 @@ impl<R: Read + Seek> McapReader<R> {
                  read by its header"
             ),
         );
+        if let Some(report) = self.queue.pop_back() {
+            self.queue.insert(first, report);
+        }
         self.pos = offset + (RECORD_HEADER_LEN + len) as u64;
         Ok(true)
     }
