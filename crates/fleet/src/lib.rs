@@ -1,0 +1,27 @@
+//! The fleet: crossing reports leaving the trailer and the back office that gathers them.
+//!
+//! | module | job |
+//! |---|---|
+//! | [`subjects`] | subject names (`driveby.v1.<fleet>.<trailer>.report`), the stream, message ids |
+//! | [`envelope`] | the published message: a stored report with its identity |
+//! | [`config`] | `uplink.toml` and `fleet.toml`, TLS rules |
+//! | [`connect`] | one NATS connection: credentials, TLS, endless reconnects |
+//! | [`uplink`] | the trailer's results store to JetStream, store and forward |
+//! | [`ingest`] | durable pull consumer workers: JetStream to PostgreSQL, exactly once |
+//! | [`pg`] | the PostgreSQL connection and its versioned migrations |
+//! | [`status`] | bridges, crossings and trailers from PostgreSQL |
+//!
+//! Async code (tokio) stays inside this crate: each entry point has a `*_blocking` form that
+//! runs it on its own small runtime.
+
+pub mod config;
+pub mod connect;
+pub mod envelope;
+pub mod error;
+pub mod ingest;
+pub mod pg;
+pub mod status;
+pub mod subjects;
+pub mod uplink;
+
+pub use error::{FleetError, Result};

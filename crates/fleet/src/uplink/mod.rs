@@ -1,0 +1,311 @@
+//! `driveby uplink`: the trailer's stored crossing reports to the fleet's JetStream, store and
+//! forward. Each report is published with its crossing's identity as `Nats-Msg-Id`, so a
+//! resend after a lost ack is stored once at the hub; it is marked sent (in the uplink's own
+//! state file) only after JetStream's PubAck. While the hub is unreachable the reports simply
+//! stay in the results store and the uplink retries with backoff: nothing is dropped, and a
+//! backlog beyond the configured bound is reported.
+
+pub mod source;
+pub mod state;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use async_nats::jetstream::{self, message::PublishMessage, publish::PublishAck};
+use tokio::sync::watch;
+
+use crate::config::UplinkConfig;
+use crate::connect::{ConnectionEvents, EventLog, connect};
+use crate::envelope::{ReportEnvelope, SCHEMA};
+use crate::error::{FleetError, Result};
+use crate::subjects::{STREAM, msg_id, report_subject};
+use source::{Source, StoredCrossing};
+use state::{Acked, State};
+
+/// What one round did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Round {
+    /// Stored rows looked at.
+    pub rows: usize,
+    /// Published and acknowledged (of which `duplicates` the hub had already).
+    pub acked: usize,
+    pub duplicates: usize,
+    /// Published without an acknowledgement (retried next round).
+    pub failed: usize,
+    /// Rows that can never be sent (unreadable report, an id no header can carry).
+    pub unsendable: usize,
+    /// Stored reports not yet acknowledged after this round.
+    pub backlog: u64,
+    /// `backlog` is above the configured bound.
+    pub over_bound: bool,
+}
+
+/// A connected uplink.
+pub struct Uplink {
+    cfg: UplinkConfig,
+    js: jetstream::Context,
+    events: Arc<ConnectionEvents>,
+    source: Source,
+    state: State,
+    subject: String,
+    over_bound: bool,
+}
+
+/// Publishes one envelope with its message id; the ack says whether the hub had it already.
+pub async fn publish(
+    js: &jetstream::Context,
+    subject: &str,
+    envelope: &ReportEnvelope,
+) -> Result<PublishAck> {
+    let id = msg_id(
+        &envelope.fleet,
+        &envelope.trailer,
+        &envelope.bridge_id,
+        envelope.t_enter_ns,
+    )
+    .ok_or_else(|| FleetError::nats(subject, "bridge id unfit for a message id"))?;
+    let payload = serde_json::to_vec(envelope).map_err(|e| FleetError::nats(subject, e))?;
+    let ack = js
+        .send_publish(
+            subject.to_owned(),
+            PublishMessage::build()
+                .payload(payload.into())
+                .message_id(id)
+                .expected_stream(STREAM),
+        )
+        .await
+        .map_err(|e| FleetError::nats(format!("publishing to {subject}"), e))?;
+    ack.await
+        .map_err(|e| FleetError::nats(format!("acknowledgement of {subject}"), e))
+}
+
+/// The envelope of a stored crossing, or why it cannot be sent.
+pub fn envelope(
+    fleet: &str,
+    trailer: &str,
+    row: &StoredCrossing,
+) -> Result<ReportEnvelope, String> {
+    if msg_id(fleet, trailer, &row.bridge_id, row.t_enter_ns).is_none() {
+        return Err(format!(
+            "bridge id {:?} cannot be a message id",
+            row.bridge_id
+        ));
+    }
+    let report = serde_json::value::RawValue::from_string(row.report_json.clone())
+        .map_err(|e| format!("report_json is not JSON: {e}"))?;
+    if !report.get().starts_with('{') {
+        return Err("report_json is not a JSON object".into());
+    }
+    Ok(ReportEnvelope {
+        schema: SCHEMA.into(),
+        fleet: fleet.to_owned(),
+        trailer: trailer.to_owned(),
+        bridge_id: row.bridge_id.clone(),
+        t_enter_ns: row.t_enter_ns,
+        source_row: row.row,
+        report,
+    })
+}
+
+enum Slot {
+    Settled,
+    Unsendable(String),
+    InFlight(ReportEnvelope, tokio::task::JoinHandle<Result<PublishAck>>),
+}
+
+impl Uplink {
+    /// Opens the state file and connects (returning at once while the hub is unreachable).
+    pub async fn connect(cfg: UplinkConfig) -> Result<Self> {
+        let state = State::open(&cfg.state)?;
+        let (client, events) = connect(
+            &cfg.nats,
+            &format!("driveby-uplink {}.{}", cfg.fleet, cfg.trailer),
+        )
+        .await?;
+        let mut js = jetstream::new(client);
+        js.set_timeout(cfg.ack_timeout);
+        Ok(Self {
+            subject: report_subject(&cfg.fleet, &cfg.trailer),
+            source: Source::new(&cfg.store),
+            js,
+            events,
+            state,
+            cfg,
+            over_bound: false,
+        })
+    }
+
+    /// What the connection heard from the servers (refused publishes among them).
+    pub fn events(&self) -> EventLog {
+        self.events.snapshot()
+    }
+
+    /// Stored reports not yet acknowledged.
+    pub fn backlog(&mut self) -> Result<u64> {
+        let cursor = self.state.cursor()?;
+        let (stored, _) = self.source.count_after(cursor)?;
+        Ok(stored.saturating_sub(self.state.settled_after(cursor)?))
+    }
+
+    /// Reports the hub has acknowledged.
+    pub fn sent(&self) -> Result<u64> {
+        self.state.sent_count()
+    }
+
+    /// One round: the next `batch` stored rows past the cursor, the unsent of them published
+    /// together, the acknowledged recorded, the cursor moved past every settled row.
+    pub async fn round(&mut self) -> Result<Round> {
+        let mut cursor = self.state.cursor()?;
+        let (_, max_row) = self.source.count_after(cursor)?;
+        if max_row < cursor {
+            // A new results store numbers from 1 again; the identities in `sent` still
+            // keep what was sent from being sent twice.
+            tracing::warn!(store = %self.source.path().display(), cursor, max_row,
+                "results store has fewer rows than the uplink had read: reading it anew");
+            cursor = 0;
+        }
+        let rows = self.source.after(cursor, self.cfg.batch)?;
+        let mut slots = Vec::with_capacity(rows.len());
+        for row in &rows {
+            if self.state.is_sent(&row.bridge_id, row.t_enter_ns)? {
+                slots.push(Slot::Settled);
+                continue;
+            }
+            match envelope(&self.cfg.fleet, &self.cfg.trailer, row) {
+                Err(reason) => {
+                    tracing::error!(store = %self.source.path().display(), row = row.row,
+                        %reason, "stored crossing cannot be sent");
+                    slots.push(Slot::Unsendable(reason));
+                }
+                Ok(env) => {
+                    let js = self.js.clone();
+                    let subject = self.subject.clone();
+                    let e = env.clone();
+                    let task = tokio::spawn(async move { publish(&js, &subject, &e).await });
+                    slots.push(Slot::InFlight(env, task));
+                }
+            }
+        }
+        let mut out = Round {
+            rows: rows.len(),
+            ..Round::default()
+        };
+        let mut acked = Vec::new();
+        let mut unsendable = Vec::new();
+        let mut new_cursor = cursor;
+        let mut prefix = true;
+        for (row, slot) in rows.iter().zip(slots) {
+            let settled = match slot {
+                Slot::Settled => true,
+                Slot::Unsendable(reason) => {
+                    out.unsendable += 1;
+                    unsendable.push((row.row, reason));
+                    true
+                }
+                Slot::InFlight(env, task) => {
+                    let result = task
+                        .await
+                        .map_err(|e| FleetError::nats("publish task", e))
+                        .and_then(|r| r);
+                    match result {
+                        Ok(ack) => {
+                            out.acked += 1;
+                            out.duplicates += usize::from(ack.duplicate);
+                            acked.push(Acked {
+                                bridge_id: env.bridge_id,
+                                t_enter_ns: env.t_enter_ns,
+                                source_row: row.row,
+                                stream_seq: ack.sequence,
+                                duplicate: ack.duplicate,
+                            });
+                            true
+                        }
+                        Err(e) => {
+                            if out.failed == 0 {
+                                tracing::warn!(error = %e, row = row.row, "report not acknowledged");
+                            }
+                            out.failed += 1;
+                            false
+                        }
+                    }
+                }
+            };
+            prefix &= settled;
+            if prefix {
+                new_cursor = row.row;
+            }
+        }
+        self.state.settle(&acked, &unsendable, new_cursor)?;
+        out.backlog = self.backlog()?;
+        out.over_bound = out.backlog > self.cfg.backlog_warn;
+        if out.over_bound && !self.over_bound {
+            tracing::warn!(
+                backlog = out.backlog,
+                bound = self.cfg.backlog_warn,
+                "uplink backlog above its bound: the hub is not taking reports as fast as they are made"
+            );
+        } else if !out.over_bound && self.over_bound {
+            tracing::info!(
+                backlog = out.backlog,
+                bound = self.cfg.backlog_warn,
+                "uplink backlog back within its bound"
+            );
+        }
+        self.over_bound = out.over_bound;
+        Ok(out)
+    }
+
+    /// Rounds until `stop` turns true: at once again after a full round, after the poll
+    /// interval when caught up, after a growing backoff when the hub did not answer.
+    pub async fn run(mut self, mut stop: watch::Receiver<bool>) -> Result<()> {
+        let mut backoff = self.cfg.backoff_min;
+        while !*stop.borrow() {
+            let wait = match self.round().await {
+                Ok(r) if r.failed == 0 => {
+                    backoff = self.cfg.backoff_min;
+                    if r.rows == self.cfg.batch {
+                        Duration::ZERO
+                    } else {
+                        self.cfg.poll_interval
+                    }
+                }
+                Ok(r) => {
+                    tracing::warn!(
+                        failed = r.failed,
+                        backlog = r.backlog,
+                        retry_in_s = backoff.as_secs_f64(),
+                        "hub unreachable; retrying"
+                    );
+                    next_backoff(&mut backoff, self.cfg.backoff_max)
+                }
+                Err(e) => {
+                    tracing::error!(error = %e, retry_in_s = backoff.as_secs_f64(),
+                        "uplink round failed; retrying");
+                    next_backoff(&mut backoff, self.cfg.backoff_max)
+                }
+            };
+            if !wait.is_zero() {
+                tokio::select! {
+                    () = tokio::time::sleep(wait) => {}
+                    _ = stop.changed() => {}
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn next_backoff(backoff: &mut Duration, max: Duration) -> Duration {
+    let now = *backoff;
+    *backoff = (*backoff * 2).min(max);
+    now
+}
+
+/// Runs the uplink on a current-thread runtime until `stop` turns true.
+pub fn run_blocking(cfg: UplinkConfig, stop: watch::Receiver<bool>) -> Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(FleetError::Runtime)?;
+    rt.block_on(async move { Uplink::connect(cfg).await?.run(stop).await })
+}
