@@ -64,6 +64,23 @@ fn small_baselines_enumerate_every_split() {
     assert!(split_null(&v, &s[..3], 1, 100, 7, speed_matched_change).is_err());
 }
 
+/// `count` events in `trials` independent trials match the probability `target` within three
+/// binomial standard deviations, `3 sqrt(target (1 - target) / trials)`: for a 5 % target over
+/// 600 trials 0.027, so an alarm that fires 2.3 % or 7.7 % of the time instead fails (half of
+/// its runs at those rates, nearly all of them at 1 % or 10 %). A right rate fails one run in
+/// 370 (seeds are fixed, so a given run passes or fails every time). Measured over 5000 trials
+/// (two seeds, 300-400 splits each): 5.2 % for the speed-matched change and 5.8 % for the
+/// scatter-weighted one, which the split null thus slightly underestimates on this model.
+fn assert_rate(what: &str, count: usize, trials: usize, target: f64) {
+    let seen = count as f64 / trials as f64;
+    let sigma = (target * (1.0 - target) / trials as f64).sqrt();
+    assert!(
+        (seen - target).abs() <= 3.0 * sigma,
+        "{what} {seen:.4} over {trials} trials against {target} (3 sigma = {:.4})",
+        3.0 * sigma
+    );
+}
+
 /// The model of one crossing's indicator: a smooth, strongly non-linear speed effect (as over one
 /// road) plus independent scatter.
 fn indicator(speed: f64, r: &mut Draws) -> f64 {
@@ -72,7 +89,7 @@ fn indicator(speed: f64, r: &mut Draws) -> f64 {
 
 #[test]
 fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
-    const TRIALS: usize = 300;
+    const TRIALS: usize = 600;
     let (n_base, n_cur, far) = (40, 10, 0.05);
     let mut r = Draws(0x5eed_1234_abcd_0001);
     let draw_set = |n: usize, shift: f64, r: &mut Draws| -> (Vec<f64>, Vec<f64>) {
@@ -83,7 +100,7 @@ fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
     let (mut false_alarms, mut detections) = (0, 0);
     for trial in 0..TRIALS {
         let (bv, bs) = draw_set(n_base, 0.0, &mut r);
-        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 400, trial as u64, speed_matched_change)
+        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 200, trial as u64, speed_matched_change)
             .expect("null")
             .iter()
             .map(|c| -c)
@@ -101,12 +118,7 @@ fn split_threshold_holds_the_false_alarm_rate_on_independent_trials() {
         "split threshold over {TRIALS} independent trials: false alarms {far_seen:.3} \
          (target {far}), detection of a 0.35 drop {pd_seen:.3}"
     );
-    // Binomial spread at 300 trials is 0.013 around 0.05; the split null is slightly wide
-    // (conservative) by construction, so the rate may fall a little below the target.
-    assert!(
-        (0.01..=0.09).contains(&far_seen),
-        "false-alarm rate {far_seen}"
-    );
+    assert_rate("false-alarm rate", false_alarms, TRIALS, far);
     // A drop of 0.35 (about 1.2 scatter std) in 10 crossings is found most of the time.
     assert!(pd_seen > 0.6, "detection {pd_seen}");
 }
@@ -133,7 +145,7 @@ fn leave_one_out_residuals_match_a_hand_computation() {
 
 #[test]
 fn scatter_weights_narrow_the_statistic_where_scatter_depends_on_speed() {
-    const TRIALS: usize = 300;
+    const TRIALS: usize = 600;
     let (n_base, n_cur, far) = (50, 10, 0.05);
     let mut r = Draws(0x7e57_0000_5ca7_7e12);
     // Scatter 0.4 below 19.5 m/s (a cancellation speed), 0.1 above.
@@ -156,7 +168,7 @@ fn scatter_weights_narrow_the_statistic_where_scatter_depends_on_speed() {
         plain.push(speed_matched_change(&bv, &bs, &cv, &cs).expect("plain"));
         let w = speed_weighted_change(&bv, &bs, &cv, &cs).expect("weighted");
         weighted.push(w);
-        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 300, trial as u64, speed_weighted_change)
+        let null: Vec<f64> = split_null(&bv, &bs, n_cur, 200, trial as u64, speed_weighted_change)
             .expect("null")
             .iter()
             .map(|c| -c)
@@ -180,10 +192,7 @@ fn scatter_weights_narrow_the_statistic_where_scatter_depends_on_speed() {
     );
     // Inverse-variance weights over a 16-fold variance contrast: well under the plain spread.
     assert!(sw < 0.75 * sp, "weighted {sw} against plain {sp}");
-    assert!(
-        (0.01..=0.09).contains(&far_seen),
-        "false-alarm rate {far_seen}"
-    );
+    assert_rate("false-alarm rate", false_alarms, TRIALS, far);
     assert!(pd_seen > 0.6, "detection {pd_seen}");
 }
 

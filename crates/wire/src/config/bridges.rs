@@ -285,6 +285,15 @@ impl BridgesConfig {
         Ok(())
     }
 
+    /// Checks that every bridge has an analysis band with this trailer
+    /// ([`BridgeEntry::analysis_band`]), so a process can refuse a bad pair of files at start
+    /// instead of failing each crossing.
+    pub fn check_bands(&self, trailer: Option<&TrailerResonances>) -> Result<(), BandError> {
+        self.bridges
+            .iter()
+            .try_for_each(|b| b.analysis_band(trailer).map(|_| ()))
+    }
+
     /// The bridge with this id.
     pub fn bridge(&self, id: &str) -> Option<&BridgeEntry> {
         self.bridges.iter().find(|b| b.id == id)
@@ -377,6 +386,25 @@ mod tests {
                 ..
             }
         ));
+        let cfg = BridgesConfig {
+            bridges: vec![
+                b.clone(),
+                BridgeEntry {
+                    id: "wide".into(),
+                    ..wide.clone()
+                },
+            ],
+        };
+        assert!(
+            cfg.bridges[..1]
+                .iter()
+                .all(|b| b.analysis_band(Some(&trailer)).is_ok())
+        );
+        assert!(matches!(
+            cfg.check_bands(Some(&trailer)),
+            Err(BandError::HoldsTrailerResonance { ref bridge, .. }) if bridge == "wide"
+        ));
+        assert_eq!(cfg.check_bands(None), Ok(()));
         let none = BridgeEntry {
             expected_f1_hz: None,
             ..b.clone()
