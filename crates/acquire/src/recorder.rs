@@ -4,9 +4,10 @@
 //! Durability: a new file's header, metadata, schemas and channels are written, fdatasync'd and
 //! its folder entry fsync'd before any message, so a file killed at any moment recovers to a
 //! valid recording. Chunks are assembled in memory and reach the file whole; a periodic flush
-//! closes the open chunk, writes it and fdatasyncs the file. A kill or a power cut therefore
-//! loses at most one flush interval, and [`RecordCounters::frames_durable`] counts only frames
-//! in synced chunks.
+//! closes the open chunk, writes it and fdatasyncs the file, once a flush interval of wall time
+//! or of stream time has passed (a burst after a stall holds more stream than wall time). A
+//! kill or a power cut therefore loses at most one flush interval of a stream arriving in real
+//! time, and [`RecordCounters::frames_durable`] counts only frames in synced chunks.
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -38,7 +39,8 @@ pub struct RecorderOptions {
     pub rotate_interval: Option<Duration>,
     /// Uncompressed chunk size, bytes.
     pub chunk_size_bytes: u64,
-    /// Close the open chunk, write it out and fdatasync the file at least this often.
+    /// Close the open chunk, write it out and fdatasync the file at least this often, in wall
+    /// time and in the messages' time (at most ten times as often in wall time).
     pub flush_interval: Duration,
     /// Chunk compression.
     pub compression: Compression,
@@ -100,6 +102,8 @@ struct OpenFile {
     /// Frames and messages written since the last sync.
     pending_frames: u64,
     pending_messages: u64,
+    /// Data time of the first and the last message written since the last sync, ns.
+    pending_span_ns: Option<(u64, u64)>,
     path: PathBuf,
     channels: [Option<u16>; topics::ALL.len()],
     sequence: u32,
@@ -283,6 +287,7 @@ impl Recorder {
             sync,
             pending_frames: 0,
             pending_messages: 0,
+            pending_span_ns: None,
             path,
             channels,
             sequence: 0,
@@ -360,6 +365,8 @@ impl Recorder {
         let frame = u64::from(topic.name == topics::CAN_FRAMES.name);
         f.pending_messages += 1;
         f.pending_frames += frame;
+        let span = f.pending_span_ns.get_or_insert((t_ns, t_ns));
+        span.1 = span.1.max(t_ns);
         self.counters.messages_written += 1;
         self.counters.frames_written += frame;
         Ok(())
@@ -370,11 +377,17 @@ impl Recorder {
         if self.due_rotation() {
             return self.close();
         }
-        if self
-            .open
-            .as_ref()
-            .is_some_and(|f| f.last_flush.elapsed() >= self.opts.flush_interval)
-        {
+        let interval = self.opts.flush_interval;
+        if self.open.as_ref().is_some_and(|f| {
+            let since = f.last_flush.elapsed();
+            // By wall time, and by data time too: frames that arrive in a burst (a source or
+            // the disk stalled, the kernel buffered them) hold more stream than the wall time
+            // they took. Never more than ten syncs per interval, so a replay run faster than
+            // real time does not turn into a storm of fdatasyncs.
+            let data_ns = f.pending_span_ns.map_or(0, |(a, b)| b.saturating_sub(a));
+            since >= interval
+                || (Duration::from_nanos(data_ns) >= interval && since >= interval / 10)
+        }) {
             self.sync()?;
             self.apply_retention();
         }
@@ -396,6 +409,7 @@ impl Recorder {
         f.sync.sync_data().map_err(|e| write_err(e.into()))?;
         self.counters.frames_durable += std::mem::take(&mut f.pending_frames);
         self.counters.messages_durable += std::mem::take(&mut f.pending_messages);
+        f.pending_span_ns = None;
         Ok(())
     }
 

@@ -302,3 +302,33 @@ fn a_free_space_floor_deletes_until_it_holds() {
     assert!(open.exists() && dir.join("other.mcap").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_burst_of_stream_time_is_synced_before_the_wall_interval() {
+    let dir = common::scratch("durable-burst");
+    let mut opts = common::recorder_options();
+    opts.flush_interval = Duration::from_secs(2);
+    let mut rec = Recorder::single_file(&dir.join("burst.mcap"), opts, "test");
+    // Three seconds of frames at once, as after a stall: more stream than the interval.
+    let opened = std::time::Instant::now();
+    for i in 0..3000 {
+        let m = frame(i);
+        rec.write(topics::CAN_FRAMES, m.t_ns, &m).expect("write");
+    }
+    rec.tick().expect("tick");
+    if opened.elapsed() < Duration::from_millis(200) {
+        assert_eq!(
+            rec.counters().frames_durable,
+            0,
+            "not more often than ten times a wall interval"
+        );
+    }
+    // A tenth of the interval later the burst is synced, long before the interval itself.
+    std::thread::sleep(Duration::from_millis(250));
+    rec.tick().expect("tick");
+    if opened.elapsed() < Duration::from_secs(2) {
+        assert_eq!(rec.counters().frames_durable, 3000);
+    }
+    rec.finish().expect("finish");
+    let _ = std::fs::remove_dir_all(&dir);
+}
