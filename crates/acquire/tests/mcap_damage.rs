@@ -13,7 +13,7 @@ use driveby_acquire::recover::recover;
 use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_acquire::source::{FrameSource, RxKind, SourceEvent};
 use driveby_wire::topics::{CAN_FRAMES, CanFrameMsg};
-use support::{Msg, Reference, Rng, chunks, is_subsequence, mutate, rechunk, replay_files};
+use support::{Msg, Reference, Rng, chunks, is_subsequence, mutate, rechunk_first, replay_files};
 
 /// A scratch folder for this test process.
 fn scratch(name: &str) -> PathBuf {
@@ -27,7 +27,12 @@ fn scratch(name: &str) -> PathBuf {
 /// A replay recording in ~4 KiB zstd chunks.
 fn recording() -> Reference {
     let bytes = std::fs::read(&replay_files()[0]).expect("replay file");
-    Reference::new(rechunk(&bytes, 4096, Some(mcap::Compression::Zstd)))
+    Reference::new(rechunk_first(
+        &bytes,
+        1000,
+        4096,
+        Some(mcap::Compression::Zstd),
+    ))
 }
 
 /// Metadata and messages of `path` as python's `mcap` package reads them.

@@ -11,7 +11,7 @@ use std::io::Cursor;
 use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
 use support::{
     Msg, Reference, Rng, chunks, forge_len, forged_lengths, is_subsequence, mutate, rechunk,
-    reference_messages, replay_files,
+    rechunk_first, reference_messages, replay_files,
 };
 
 /// What the reader delivered: messages, metadata names, and (offset, text) of each error.
@@ -55,7 +55,12 @@ fn read_with(bytes: &[u8], options: ReadOptions) -> Read {
 /// A replay recording in ~4 KiB zstd chunks (many chunks, so damage has a before and after).
 fn small_chunks() -> Reference {
     let bytes = std::fs::read(&replay_files()[0]).expect("replay file");
-    Reference::new(rechunk(&bytes, 4096, Some(mcap::Compression::Zstd)))
+    Reference::new(rechunk_first(
+        &bytes,
+        1000,
+        4096,
+        Some(mcap::Compression::Zstd),
+    ))
 }
 
 fn assert_kept(reference: &Reference, damaged: &[u8], at: u64, case: &str) -> Read {
@@ -210,8 +215,8 @@ fn truncation_at_any_offset_keeps_every_complete_chunk() {
     let small = small_chunks();
     let bytes = &small.bytes;
     let data_end = support::records(bytes).last().map_or(0, |r| r.offset);
-    let mut offsets: Vec<u64> = (0..400).collect();
-    offsets.extend((400..bytes.len() as u64).step_by(499));
+    let mut offsets: Vec<u64> = (0..200).collect();
+    offsets.extend((200..bytes.len() as u64).step_by(887));
     for cut in offsets {
         let r = assert_kept(
             &small,

@@ -42,6 +42,16 @@ pub fn reference_messages(bytes: &[u8]) -> Vec<Msg> {
 /// The messages of `bytes` rewritten with chunks of about `chunk_bytes` and `compression`, with
 /// a `driveby.recording` metadata record first, as the recorder writes it.
 pub fn rechunk(bytes: &[u8], chunk_bytes: u64, compression: Option<mcap::Compression>) -> Vec<u8> {
+    rechunk_first(bytes, usize::MAX, chunk_bytes, compression)
+}
+
+/// As [`rechunk`], keeping only the first `max_messages` messages (smaller files, faster tests).
+pub fn rechunk_first(
+    bytes: &[u8],
+    max_messages: usize,
+    chunk_bytes: u64,
+    compression: Option<mcap::Compression>,
+) -> Vec<u8> {
     let mut out = Vec::new();
     let stream = mcap::MessageStream::new(bytes).expect("intact recording");
     let mut w = mcap::WriteOptions::new()
@@ -55,7 +65,7 @@ pub fn rechunk(bytes: &[u8], chunk_bytes: u64, compression: Option<mcap::Compres
         metadata: BTreeMap::from([("source".to_owned(), "test".to_owned())]),
     })
     .expect("metadata");
-    for m in stream {
+    for m in stream.take(max_messages) {
         let m = m.expect("intact message");
         let channel = Arc::new(mcap::Channel {
             id: m.channel.id,
