@@ -430,6 +430,10 @@ impl AcquireCore {
         );
         report.speed_source_address = self.speed.chosen();
         report.msg.speed_source_address = self.speed.chosen();
+        for h in &mut report.nodes {
+            h.daemon.speed_source_known = self.speed.chosen().is_some();
+            h.daemon.speed_source_address = self.speed.chosen().unwrap_or(0);
+        }
         report
     }
 }

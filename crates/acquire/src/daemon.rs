@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use driveby_wire::can::hex_encode;
-use driveby_wire::ipc::AccelBatch;
+use driveby_wire::ipc::{AccelBatch, DaemonHealth, GnssFix};
 use driveby_wire::topics::{self, CanFrameMsg, GnssFixMsg, SpeedSource, TrailerAccelMsg};
 
 use crate::core::{AcquireCore, Notice, Output};
@@ -77,6 +77,9 @@ struct Loop<'a> {
     out: Vec<Output>,
     summary: RunSummary,
     last_error_log: Option<Instant>,
+    /// The last GNSS fix and vehicle speed published, for the iceoryx2 health.
+    last_gnss: Option<GnssFix>,
+    last_speed_mps: Option<f64>,
 }
 
 impl Loop<'_> {
@@ -128,6 +131,7 @@ impl Loop<'_> {
             }
             Output::Gnss(f) => {
                 self.summary.gnss_fixes += 1;
+                self.last_gnss = Some(*f);
                 let msg = GnssFixMsg {
                     t_ns: f.t_ns,
                     lat_deg: f.lat_deg,
@@ -140,6 +144,7 @@ impl Loop<'_> {
             }
             Output::Speed(s) => {
                 self.summary.speed_samples += 1;
+                self.last_speed_mps = Some(s.speed_mps);
                 let msg = topics::VehicleSpeedMsg {
                     t_ns: s.t_ns,
                     speed_mps: s.speed_mps,
@@ -238,6 +243,10 @@ impl Loop<'_> {
             tracing::warn!(node = n.node, axle = ?n.axle, "node is silent");
         }
         if let Some(p) = &self.sinks.ipc {
+            let mut report = report.clone();
+            for h in &mut report.nodes {
+                self.daemon_health(&mut h.daemon);
+            }
             let errors: Vec<_> = report
                 .nodes
                 .iter()
@@ -248,6 +257,36 @@ impl Loop<'_> {
             }
         }
         self.record(topics::ACQUIRE_HEALTH, m.t_ns, &report.msg);
+    }
+}
+
+impl Loop<'_> {
+    /// Completes the core's daemon-wide health with what the loop and the recorder know.
+    fn daemon_health(&self, d: &mut DaemonHealth) {
+        d.speed_samples = self.summary.speed_samples;
+        d.speed_mps = self.last_speed_mps.unwrap_or(f64::NAN);
+        d.gnss_fixes = self.summary.gnss_fixes;
+        if let Some(f) = &self.last_gnss {
+            d.gnss_fix = f.fix;
+            d.gnss_satellites = f.satellites;
+            d.gnss_speed_mps = f.speed_mps;
+        }
+        let Some(r) = &self.sinks.recorder else {
+            return;
+        };
+        let c = r.counters();
+        d.recording = true;
+        d.frames_recorded = c.frames_written;
+        d.frames_durable = c.frames_durable;
+        d.files_deleted = c.files_deleted;
+        d.bytes_freed = c.bytes_freed;
+        d.usage_bytes = c.usage_bytes;
+        d.retention_errors = c.retention_errors;
+        d.disk_free_bytes = crate::retention::free_bytes(r.dir()).unwrap_or(u64::MAX);
+        d.disk_floor_bytes = r.retention().min_free_bytes.unwrap_or(0);
+        if let Some(name) = r.open_file().and_then(|p| p.file_name()) {
+            d.set_recording_file(&name.to_string_lossy());
+        }
     }
 }
 
@@ -277,6 +316,8 @@ pub fn run(
         out: Vec::with_capacity(16),
         summary: RunSummary::default(),
         last_error_log: None,
+        last_gnss: None,
+        last_speed_mps: None,
     };
     supervisor.ready();
     let pace = opts.realtime && !source.is_live();

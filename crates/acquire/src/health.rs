@@ -3,7 +3,7 @@
 
 use driveby_wire::axle::Axle;
 use driveby_wire::can::NodeStatus;
-use driveby_wire::ipc::{AXLE_UNKNOWN, NodeHealth};
+use driveby_wire::ipc::{AXLE_UNKNOWN, DaemonHealth, NodeHealth, status_conflict};
 use driveby_wire::topics::{AcquireHealthMsg, NodeHealthMsg};
 
 /// Counters since the run started.
@@ -54,6 +54,19 @@ pub enum StatusConflict {
     TooFrequent,
     /// Status frames arrive but the node sends no samples.
     NoSamples,
+}
+
+impl StatusConflict {
+    /// Its [`status_conflict`] code on iceoryx2.
+    pub fn code(&self) -> u8 {
+        match self {
+            Self::ReservedBits(_) => status_conflict::RESERVED_BITS,
+            Self::Implausible(_) => status_conflict::IMPLAUSIBLE,
+            Self::Changed(_) => status_conflict::CHANGED,
+            Self::TooFrequent => status_conflict::TOO_FREQUENT,
+            Self::NoSamples => status_conflict::NO_SAMPLES,
+        }
+    }
 }
 
 impl std::fmt::Display for StatusConflict {
@@ -232,6 +245,20 @@ impl HealthReport {
                 })
                 .collect(),
         };
+        let daemon = DaemonHealth {
+            run_ns: now_ns.saturating_sub(start_ns),
+            frames: c.frames,
+            error_frames: c.error_frames,
+            bus_off: c.bus_off,
+            malformed: c.malformed,
+            unknown_ids: c.unknown_ids,
+            bad_lengths: c.bad_lengths,
+            time_jumps: c.time_jumps,
+            ipc_overruns: c.ipc_overruns,
+            speed_other_sources: c.speed_other_sources,
+            speed_source_switches: c.speed_source_switches,
+            ..DaemonHealth::default()
+        };
         let ipc = nodes
             .iter()
             .map(|n| NodeHealth {
@@ -249,6 +276,11 @@ impl HealthReport {
                 firmware: n.status.map_or([0; 3], |s| {
                     [s.firmware.major, s.firmware.minor, s.firmware.patch]
                 }),
+                status_conflict: n
+                    .conflict_at(now_ns, silent_after_ns)
+                    .map_or(status_conflict::NONE, |k| k.code()),
+                status_rejected: n.status_rejected,
+                daemon,
             })
             .collect();
         let conflicts = nodes

@@ -216,6 +216,24 @@ impl Recorder {
         &self.files
     }
 
+    /// The file being written, if one is open.
+    pub fn open_file(&self) -> Option<&Path> {
+        self.open.as_ref().map(|f| f.path.as_path())
+    }
+
+    /// The folder recordings go to.
+    pub fn dir(&self) -> &Path {
+        match &self.target {
+            Target::Dir { dir, .. } => dir,
+            Target::File(p) => p.parent().unwrap_or(Path::new(".")),
+        }
+    }
+
+    /// The retention policy.
+    pub fn retention(&self) -> Retention {
+        self.retention
+    }
+
     fn open_next(&mut self) -> Result<&mut OpenFile, RecordError> {
         self.apply_retention();
         let path = match &self.target {

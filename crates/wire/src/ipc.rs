@@ -152,6 +152,177 @@ pub struct NodeHealth {
     pub silent: bool,
     /// Firmware major, minor, patch.
     pub firmware: [u8; 3],
+    /// One of [`status_conflict`]: why the node's status frames were last refused.
+    pub status_conflict: u8,
+    /// Status frames on the node's ids not taken as the node's.
+    pub status_rejected: u64,
+    /// The daemon's figures of the same report, in every node's record of it, so the latest
+    /// record alone tells a late subscriber the whole state.
+    pub daemon: DaemonHealth,
+}
+
+/// Codes of [`NodeHealth::status_conflict`] (the daemon's `StatusConflict`).
+pub mod status_conflict {
+    /// No conflict.
+    pub const NONE: u8 = 0;
+    /// Error bits the DBC reserves are set.
+    pub const RESERVED_BITS: u8 = 1;
+    /// A value the node cannot report.
+    pub const IMPLAUSIBLE: u8 = 2;
+    /// A value that cannot change without a reset changed.
+    pub const CHANGED: u8 = 3;
+    /// Sent faster than the node's cycle time.
+    pub const TOO_FREQUENT: u8 = 4;
+    /// Status frames arrive but the node sends no samples.
+    pub const NO_SAMPLES: u8 = 5;
+
+    /// A short description of `code`.
+    pub fn describe(code: u8) -> &'static str {
+        match code {
+            NONE => "none",
+            RESERVED_BITS => "reserved error bits set",
+            IMPLAUSIBLE => "implausible value",
+            CHANGED => "fixed value changed without a reset",
+            TOO_FREQUENT => "status sent faster than its cycle time",
+            NO_SAMPLES => "status frames but no samples",
+            _ => "unknown conflict",
+        }
+    }
+}
+
+/// Bytes of the recording file name [`DaemonHealth::recording_file`] holds.
+pub const RECORDING_FILE_CAPACITY: usize = 64;
+
+/// What the acquisition daemon as a whole reports with each health interval: the CAN bus,
+/// the vehicle speed and GNSS it publishes, and its recorder. Counters are since the run
+/// started; "unknown" values use the documented sentinels.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("driveby::DaemonHealth")]
+#[repr(C)]
+pub struct DaemonHealth {
+    /// Run-clock time since the run started, ns.
+    pub run_ns: u64,
+    /// Frames received (data and error frames).
+    pub frames: u64,
+    /// CAN error frames.
+    pub error_frames: u64,
+    /// Error frames reporting bus-off.
+    pub bus_off: u64,
+    /// Records the source could not parse (candump lines, MCAP messages).
+    pub malformed: u64,
+    /// Data frames with an id the DBC does not know.
+    pub unknown_ids: u64,
+    /// Data frames whose length differs from the DBC.
+    pub bad_lengths: u64,
+    /// Steps of the frames' time the run clock ignored.
+    pub time_jumps: u64,
+    /// Samples not delivered because a subscriber's buffer was full.
+    pub ipc_overruns: u64,
+    /// Speed frames dropped because they came from a sender other than the chosen one.
+    pub speed_other_sources: u64,
+    /// Times the chosen speed sender changed (the first choice included).
+    pub speed_source_switches: u64,
+    /// Speed samples published.
+    pub speed_samples: u64,
+    /// The last published speed, m/s; NaN before the first.
+    pub speed_mps: f64,
+    /// GNSS fixes published.
+    pub gnss_fixes: u64,
+    /// Ground speed of the last fix, m/s; NaN before the first.
+    pub gnss_speed_mps: f64,
+    /// CAN frames handed to the recorder.
+    pub frames_recorded: u64,
+    /// Of those, frames in chunks written and fdatasync'd.
+    pub frames_durable: u64,
+    /// Recordings deleted by retention.
+    pub files_deleted: u64,
+    /// Bytes those files held.
+    pub bytes_freed: u64,
+    /// Bytes the recording folder holds, at the last retention sweep.
+    pub usage_bytes: u64,
+    /// Retention sweeps that failed.
+    pub retention_errors: u64,
+    /// Bytes free on the recording folder's filesystem; `u64::MAX` when not known.
+    pub disk_free_bytes: u64,
+    /// Free space retention keeps, bytes; 0 for no floor.
+    pub disk_floor_bytes: u64,
+    /// The J1939 source address the vehicle speed comes from, if `speed_source_known`.
+    pub speed_source_address: u8,
+    /// A speed sender is chosen.
+    pub speed_source_known: bool,
+    /// Fix type of the last GNSS fix (`can::fix_type`); meaningless while `gnss_fixes` is 0.
+    pub gnss_fix: u8,
+    /// Satellites of the last GNSS fix.
+    pub gnss_satellites: u8,
+    /// The daemon records MCAP files.
+    pub recording: bool,
+    /// Valid bytes of `recording_file`.
+    pub recording_file_len: u8,
+    /// UTF-8 name (no folder) of the recording being written; bytes past the length are zero.
+    pub recording_file: [u8; RECORDING_FILE_CAPACITY],
+}
+
+impl Default for DaemonHealth {
+    fn default() -> Self {
+        Self {
+            run_ns: 0,
+            frames: 0,
+            error_frames: 0,
+            bus_off: 0,
+            malformed: 0,
+            unknown_ids: 0,
+            bad_lengths: 0,
+            time_jumps: 0,
+            ipc_overruns: 0,
+            speed_other_sources: 0,
+            speed_source_switches: 0,
+            speed_samples: 0,
+            speed_mps: f64::NAN,
+            gnss_fixes: 0,
+            gnss_speed_mps: f64::NAN,
+            frames_recorded: 0,
+            frames_durable: 0,
+            files_deleted: 0,
+            bytes_freed: 0,
+            usage_bytes: 0,
+            retention_errors: 0,
+            disk_free_bytes: u64::MAX,
+            disk_floor_bytes: 0,
+            speed_source_address: 0,
+            speed_source_known: false,
+            gnss_fix: 0,
+            gnss_satellites: 0,
+            recording: false,
+            recording_file_len: 0,
+            recording_file: [0; RECORDING_FILE_CAPACITY],
+        }
+    }
+}
+
+impl DaemonHealth {
+    /// Stores `name` as the recording file, cut at a character boundary to fit.
+    pub fn set_recording_file(&mut self, name: &str) {
+        let mut n = name.len().min(RECORDING_FILE_CAPACITY);
+        while !name.is_char_boundary(n) {
+            n -= 1;
+        }
+        self.recording_file = [0; RECORDING_FILE_CAPACITY];
+        self.recording_file[..n].copy_from_slice(&name.as_bytes()[..n]);
+        self.recording_file_len = n as u8;
+    }
+
+    /// The recording file's name, if one is set and valid UTF-8.
+    pub fn recording_file(&self) -> Option<&str> {
+        let n = usize::from(self.recording_file_len).min(RECORDING_FILE_CAPACITY);
+        (n > 0)
+            .then(|| std::str::from_utf8(&self.recording_file[..n]).ok())
+            .flatten()
+    }
+
+    /// The speed sender, once one is chosen.
+    pub fn speed_source(&self) -> Option<u8> {
+        self.speed_source_known.then_some(self.speed_source_address)
+    }
 }
 
 /// Bytes of JSON one [`CrossingReportJson`] can carry.

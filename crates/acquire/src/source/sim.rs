@@ -85,6 +85,8 @@ struct NodeTx {
     calibration: Calibration,
     buf: Vec<f64>,
     counter: u16,
+    /// Sends nothing (a dead node).
+    silent: bool,
 }
 
 /// The simulator source.
@@ -123,6 +125,7 @@ impl SimSource {
             calibration: n.calibration,
             buf: Vec::with_capacity(samples_per_frame),
             counter: settings.counter_start,
+            silent: false,
         };
         Ok(Self {
             nodes: [tx(front), tx(rear)],
@@ -135,6 +138,14 @@ impl SimSource {
             last: (0.0, 0.0),
             queue: VecDeque::new(),
         })
+    }
+
+    /// Makes the nodes `ids` send nothing, neither samples nor status.
+    pub fn with_silent_nodes(mut self, ids: &[u8]) -> Self {
+        for n in &mut self.nodes {
+            n.silent = ids.contains(&n.id);
+        }
+        self
     }
 
     fn t_ns(&self, k: u64) -> u64 {
@@ -202,6 +213,9 @@ impl SimSource {
                     .map_err(|e| SourceError::Sim(e.to_string()))?;
                 node.counter = node.counter.wrapping_add(self.samples_per_frame as u16);
                 node.buf.clear();
+                if node.silent {
+                    continue;
+                }
                 let frame = self.encode(&Record::Accel(rec))?;
                 self.push(t + self.settings.latency_ns + 10_000 * n as u64, frame);
             }
@@ -231,7 +245,8 @@ impl SimSource {
             }
         }
         if self.k.is_multiple_of(1000) {
-            for n in 0..2 {
+            let sending: Vec<usize> = (0..2).filter(|&n| !self.nodes[n].silent).collect();
+            for n in sending {
                 let status = Record::NodeStatus(NodeStatus {
                     node: self.nodes[n].id,
                     sample_rate_hz: 1e9 / SAMPLE_PERIOD_NS as f64,

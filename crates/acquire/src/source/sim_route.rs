@@ -10,6 +10,9 @@
 //! speed_mps = 18.0
 //! damping_percent = 3.0
 //! ```
+//!
+//! A route may also name nodes that send nothing (`silent_nodes = [2]`, top level), to show
+//! what a dead sensor node looks like downstream.
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +32,8 @@ pub struct Route {
     pub crossings: Vec<SimCrossing>,
     /// Quiet driving between crossings, s.
     pub gap_s: f64,
+    /// Node ids whose frames the simulator does not send.
+    pub silent_nodes: Vec<u8>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -36,6 +41,8 @@ pub struct Route {
 struct RouteFile {
     #[serde(default)]
     gap_s: Option<f64>,
+    #[serde(default)]
+    silent_nodes: Vec<u8>,
     crossing: Vec<RouteEntry>,
 }
 
@@ -81,6 +88,7 @@ pub fn load(spec: &str) -> Result<Route, SourceError> {
             return Ok(Route {
                 crossings: vec![crossing(default()?)?],
                 gap_s: DEFAULT_GAP_S,
+                silent_nodes: Vec::new(),
             });
         }
         "route" => {
@@ -94,6 +102,7 @@ pub fn load(spec: &str) -> Result<Route, SourceError> {
             return Ok(Route {
                 crossings,
                 gap_s: DEFAULT_GAP_S,
+                silent_nodes: Vec::new(),
             });
         }
         _ => {}
@@ -112,6 +121,7 @@ pub fn load(spec: &str) -> Result<Route, SourceError> {
         return Ok(Route {
             crossings: vec![crossing(s)?],
             gap_s: DEFAULT_GAP_S,
+            silent_nodes: Vec::new(),
         });
     }
     let route: RouteFile = toml::from_str(&text)
@@ -147,5 +157,9 @@ pub fn load(spec: &str) -> Result<Route, SourceError> {
             path.display()
         )));
     }
-    Ok(Route { crossings, gap_s })
+    Ok(Route {
+        crossings,
+        gap_s,
+        silent_nodes: route.silent_nodes,
+    })
 }

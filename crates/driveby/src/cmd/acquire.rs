@@ -182,7 +182,10 @@ fn open_source(loaded: &Loaded) -> Result<(Box<dyn FrameSource>, bool)> {
             let route = sim_route::load(scenario)?;
             let settings = sim_settings(loaded, route.gap_s)?;
             (
-                Box::new(SimSource::new(route.crossings, settings)?),
+                Box::new(
+                    SimSource::new(route.crossings, settings)?
+                        .with_silent_nodes(&route.silent_nodes),
+                ),
                 *realtime,
             )
         }
