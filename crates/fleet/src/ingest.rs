@@ -36,6 +36,8 @@ pub struct IngestStats {
     pub rejected: AtomicU64,
     /// Fetches or commits that failed (and were retried).
     pub errors: AtomicU64,
+    /// Workers past their start (migrations, stream, consumer) and consuming.
+    pub consuming: AtomicU64,
 }
 
 impl IngestStats {
@@ -47,6 +49,9 @@ impl IngestStats {
     }
     pub fn rejected(&self) -> u64 {
         self.rejected.load(Ordering::Relaxed)
+    }
+    pub fn consuming(&self) -> u64 {
+        self.consuming.load(Ordering::Relaxed)
     }
 }
 
@@ -233,6 +238,7 @@ pub async fn run_worker(
         return Ok(());
     };
     tracing::info!(worker = name, durable = %cfg.durable, "ingest worker consuming");
+    stats.consuming.fetch_add(1, Ordering::Relaxed);
     let mut delay = Duration::from_millis(100);
     while !*stop.borrow() {
         let fetched = consumer
