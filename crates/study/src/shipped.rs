@@ -27,6 +27,13 @@ const BATCH_SAMPLES: usize = 64;
 /// Interval of the speed samples, samples of the crossing (10 Hz at 1 kHz).
 const SPEED_EVERY: usize = 100;
 
+/// How long a simulated record must run on after the last sensor axle leaves the deck for the
+/// processor to see the crossing as it would on the road: its analysis window's margin after
+/// the rear axle's exit, plus two GNSS fix intervals for the detector to see the exit.
+pub fn tail_s(analysis: &AnalysisConfig) -> f64 {
+    analysis.margin_after_s + 0.2
+}
+
 /// What the processor is configured with: the bridge, the trailer and the analysis settings.
 #[derive(Debug, Clone)]
 pub struct ShippedDesign {

@@ -59,11 +59,18 @@ fn quick_study_writes_report_json_and_figures_reproducibly() {
         ),
         (Some(5), Some(2))
     );
-    for key in ["false_alarm_rate", "detection_rate"] {
-        let r = alarm[key].as_f64().unwrap_or(f64::NAN);
-        assert!((0.0..=1.0).contains(&r), "{key}: {h}");
-    }
     let report = std::fs::read_to_string(a.join("REPORT.md")).expect("report");
+    // A rate where the processor made enough indicators to run its alarm; where it refused too
+    // many crossings, no rate, and the report says how many it read.
+    for key in ["false_alarm_rate", "detection_rate"] {
+        match alarm[key].as_f64() {
+            Some(r) => assert!((0.0..=1.0).contains(&r), "{key}: {h}"),
+            None => assert!(
+                report.contains("not run: indicators for"),
+                "{key} missing and the report does not say why: {h}"
+            ),
+        }
+    }
     assert!(report.contains("## Headline") && report.contains("paper_peak_psd"));
     assert!(report.contains("## The processor's alarm, as shipped"));
     assert!(report.contains("## Where the scatter comes from"));

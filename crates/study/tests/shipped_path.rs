@@ -88,3 +88,141 @@ fn the_study_reads_a_crossing_exactly_as_the_processor_does() {
         assert_eq!(study.quality.flags, live.quality.flags, "{run:?}");
     }
 }
+
+/// The processor's report of `crossing` fed as recorded streams through analyze's
+/// path, for the bridge and trailer of `design`.
+fn processor_report(
+    crossing: &driveby_vbi::Crossing,
+    run: &Run,
+    design: &ShippedDesign,
+) -> driveby_process::CrossingReport {
+    let msgs = testing::streams(
+        crossing,
+        run,
+        &design.bridge,
+        &design.trailer,
+        testing::T0_NS,
+    );
+    let config = ProcessConfig {
+        analysis: design.analysis,
+        ..ProcessConfig::default()
+    };
+    let mut p = Processor::new(
+        std::slice::from_ref(&design.bridge),
+        &design.trailer,
+        &config,
+    );
+    for m in &msgs {
+        feed_message(m.topic().name, &m.json(), &mut p);
+    }
+    p.finish();
+    let reports: Vec<_> = p
+        .take_outputs()
+        .into_iter()
+        .filter_map(|o| match o {
+            Output::Report(r) => Some(*r),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(reports.len(), 1, "one crossing, one report");
+    let r = reports.into_iter().next().expect("a report");
+    assert!(r.complete, "{:?}: {:?}", r.outcome, r.error);
+    r
+}
+
+fn assert_close(what: &str, study: f64, processor: f64) {
+    assert!(
+        (study - processor).abs() <= 1e-12 * study.abs().max(processor.abs()),
+        "{what}: study {study} vs processor {processor}"
+    );
+}
+
+/// The paper study's shipped number for truck-trailer cases is what the processor makes of the
+/// same crossings: the same indicator where it makes one, none where it refuses.
+#[test]
+fn the_paper_study_reports_the_processors_indicator() {
+    use driveby_study::paper::cases::{Plan, VehicleChoice};
+    use driveby_study::paper::simulate::{run_case, scenario, shipped_design};
+    use driveby_vbi::VehiclePreset;
+    let plan = Plan::paper(1, true).expect("plan");
+    let cases: Vec<_> = plan
+        .cases
+        .iter()
+        .filter(|c| {
+            c.vehicle == VehicleChoice::Preset(VehiclePreset::TruckTrailer)
+                && c.speed_mps >= 14.0
+                && c.crack_delta == 0.0
+                && c.span_m == 15.0
+        })
+        .take(4)
+        .collect();
+    let mut compared = 0;
+    for case in cases {
+        let out = run_case(case, 1).expect("the study's case");
+        let crossing = scenario(case).simulate(None).expect("crossing").crossing;
+        let design = shipped_design(case).expect("design");
+        let run = Run {
+            damping_percent: case.damping_percent,
+            speed_mps: case.speed_mps,
+            smooth: false,
+            ..Run::default()
+        };
+        let live = processor_report(&crossing, &run, &design);
+        let what = case.key();
+        match (out.shipped.value, live.damping) {
+            (Some(study), Some(live)) => {
+                assert_close(&what, study, live.value);
+                compared += 1;
+            }
+            (None, None) => {}
+            (study, live) => panic!("{what}: study {study:?} vs processor {live:?}"),
+        }
+    }
+    assert!(compared > 0, "no case had an indicator to compare");
+}
+
+/// The detection study's per-crossing shipped indicator (what its processor-alarm trials and
+/// error budget use) is what the processor makes of the same crossing.
+#[test]
+fn the_detection_study_reports_the_processors_indicator() {
+    use driveby_dsp::psd::PsdEngine;
+    use driveby_study::detection::cases::Plan;
+    use driveby_study::detection::features::extract;
+    use driveby_study::detection::pool::setup_for;
+    use driveby_vbi::{Bridge, BridgeConfig, VehiclePreset};
+    let plan = Plan::quick();
+    let case = &plan.cases[plan.headline_case];
+    let f1_hz = Bridge::build(&BridgeConfig::for_span(case.span_m))
+        .expect("bridge")
+        .frequencies_hz()[0];
+    let nominal = VehiclePreset::TruckTrailer.model().expect("preset");
+    let setup = setup_for(case, f1_hz, &nominal, &nominal, 1000.0).expect("setup");
+    let run = Run {
+        smooth: false,
+        noise_percent: 2.0,
+        seed: 4,
+        ..Run::default()
+    };
+    let crossing = testing::simulate(&run);
+    let features = extract(
+        &crossing,
+        run.speed_mps,
+        &setup,
+        &setup.loads,
+        &mut PsdEngine::new(),
+    )
+    .expect("features");
+    let study = features
+        .shipped
+        .indicator
+        .unwrap_or_else(|| panic!("no shipped indicator: {:?}", features.shipped.refusal));
+    let live = processor_report(&crossing, &run, &setup.design)
+        .damping
+        .expect("the processor's indicator");
+    assert_close("detection study value", study.value, live.value);
+    assert_close(
+        "detection study fall",
+        study.expected_fall,
+        live.expected_fall,
+    );
+}

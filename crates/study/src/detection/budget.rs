@@ -105,10 +105,11 @@ fn runs(all: &Variation, mismatch_percent: f64) -> Vec<(&'static str, Variation,
     ]
 }
 
+/// The scatter of the processor's own indicator (crate::shipped) around its speed trend.
 fn residual_rms(xs: &[Features]) -> Result<f64> {
     let (values, speeds): (Vec<f64>, Vec<f64>) = xs
         .iter()
-        .map(|x| ((x.peak_psd / x.predicted_peak_psd).ln(), x.speed_mps))
+        .filter_map(|x| x.shipped.point().map(|[v, s, _]| (v, s)))
         .unzip();
     let r = leave_one_out_residuals(&values, &speeds).context("leave-one-out residuals")?;
     Ok((r.iter().map(|r| r * r).sum::<f64>() / r.len() as f64).sqrt())

@@ -24,21 +24,25 @@ pub struct DeployedRow {
     pub state: &'static str,
     pub baseline_crossings: usize,
     pub sliding: usize,
-    /// Alarms with the current set drawn from this state (from the baseline state: false alarms).
-    pub alarms: Proportion,
+    /// Alarms with the current set drawn from this state (from the baseline state: false
+    /// alarms); `None` when the processor made too few indicators of this case's crossings to
+    /// fill a baseline and a sliding set.
+    pub alarms: Option<Proportion>,
+    /// Crossings of this state the processor made an indicator of, of all simulated.
+    pub with_indicator: usize,
+    pub crossings: usize,
+    /// The processor's reason for refusing a crossing of this state (the first one met).
+    pub refusal: Option<String>,
 }
 
-/// The indicator the processor compares, the crossing's speed and its expected fall.
-fn point(f: &Features) -> [f64; 3] {
-    [
-        (f.peak_psd / f.predicted_peak_psd).ln(),
-        f.speed_mps,
-        f.predicted_fall,
-    ]
+/// The processor's own readings of a pool's crossings (crate::shipped), those it made an
+/// indicator of: the value it compares, its speed and its expected fall.
+fn shipped_points(pool: &[Features]) -> Vec<[f64; 3]> {
+    pool.iter().filter_map(|f| f.shipped.point()).collect()
 }
 
 /// `n` distinct crossings of `pool` not among `taken` (a partial shuffle of the free ones).
-fn distinct(pool: &[Features], taken: &[usize], n: usize, rng: &mut Rng) -> Vec<usize> {
+fn distinct(pool: &[[f64; 3]], taken: &[usize], n: usize, rng: &mut Rng) -> Vec<usize> {
     let mut free: Vec<usize> = (0..pool.len()).filter(|i| !taken.contains(i)).collect();
     for k in 0..n.min(free.len()) {
         let j = k + rng.index(free.len() - k);
@@ -49,8 +53,8 @@ fn distinct(pool: &[Features], taken: &[usize], n: usize, rng: &mut Rng) -> Vec<
 }
 
 /// Values, speeds and expected falls of the crossings `idx` of `pool`.
-fn split(pool: &[Features], idx: &[usize]) -> [Vec<f64>; 3] {
-    let points: Vec<[f64; 3]> = idx.iter().map(|&i| point(&pool[i])).collect();
+fn split(pool: &[[f64; 3]], idx: &[usize]) -> [Vec<f64>; 3] {
+    let points: Vec<[f64; 3]> = idx.iter().map(|&i| pool[i]).collect();
     [0, 1, 2].map(|k| points.iter().map(|p| p[k]).collect())
 }
 
@@ -78,21 +82,31 @@ fn run_design(
     nb: usize,
     m: usize,
 ) -> Result<Vec<DeployedRow>> {
-    let base_pool = &pool.states[0];
-    if nb + m > base_pool.len() {
-        anyhow::bail!(
-            "{case_id}: a baseline of {nb} and a sliding set of {m} need {} distinct baseline \
-             crossings; the pool has {}",
-            nb + m,
-            base_pool.len()
-        );
-    }
-    if let Some((s, p)) = pool.states.iter().enumerate().find(|(_, p)| p.len() < m) {
-        anyhow::bail!(
-            "{case_id}: state {} has {} crossings, fewer than the sliding set of {m}",
-            STATES[s].id,
-            p.len()
-        );
+    // Only the crossings the processor made an indicator of can enter its baseline or a
+    // comparison; a bridge it refuses (a trailer resonance on f1, a peak on the band's edge)
+    // leaves too few, and then the alarm cannot run: the rows say so instead.
+    let states: Vec<Vec<[f64; 3]>> = pool.states.iter().map(|s| shipped_points(s)).collect();
+    let rows = |alarms: &dyn Fn(usize) -> Option<Proportion>| -> Vec<DeployedRow> {
+        STATES
+            .iter()
+            .enumerate()
+            .map(|(s, state)| DeployedRow {
+                state: state.id,
+                baseline_crossings: nb,
+                sliding: m,
+                alarms: alarms(s),
+                with_indicator: states[s].len(),
+                crossings: pool.states[s].len(),
+                refusal: pool.states[s]
+                    .iter()
+                    .find_map(|f| f.shipped.refusal.clone()),
+            })
+            .collect()
+    };
+    let base_pool = &states[0];
+    if nb + m > base_pool.len() || states.iter().any(|p| p.len() < m) {
+        note_refused(case_id, nb, m, &states);
+        return Ok(rows(&|_| None));
     }
     // Per trial: alarm (true/false) for each state's sliding set against one baseline, at the
     // false-alarm rate the processor ships with.
@@ -110,25 +124,29 @@ fn run_design(
             (0..STATES.len())
                 .map(|s| {
                     let taken: &[usize] = if s == 0 { &base } else { &[] };
-                    let cur = distinct(&pool.states[s], taken, m, &mut rng);
-                    let [cv, cs, cf] = split(&pool.states[s], &cur);
+                    let cur = distinct(&states[s], taken, m, &mut rng);
+                    let [cv, cs, cf] = split(&states[s], &cur);
                     let stat = change_statistic(&bv, &bs, &cv, &cs, &cf).context("statistic")?;
                     Ok(stat > threshold)
                 })
                 .collect()
         })
         .collect::<Result<_>>()?;
-    STATES
-        .iter()
-        .enumerate()
-        .map(|(s, state)| {
+    let rates: Vec<Proportion> = (0..STATES.len())
+        .map(|s| {
             let hits = alarms.iter().filter(|a| a[s]).count();
-            Ok(DeployedRow {
-                state: state.id,
-                baseline_crossings: nb,
-                sliding: m,
-                alarms: Proportion::wilson(hits, alarms.len(), 0.95)?,
-            })
+            Proportion::wilson(hits, alarms.len(), 0.95)
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    Ok(rows(&|s| rates.get(s).copied()))
+}
+
+/// Says on standard error why the processor's alarm could not run on a case.
+fn note_refused(case_id: &str, nb: usize, m: usize, states: &[Vec<[f64; 3]>]) {
+    let counts: Vec<String> = states.iter().map(|s| s.len().to_string()).collect();
+    eprintln!(
+        "detection: {case_id}: the processor made too few indicators (per state: {}) for a \
+         baseline of {nb} and a sliding set of {m}; its alarm is not run on this case",
+        counts.join(", ")
+    );
 }

@@ -1,5 +1,8 @@
-//! What one simulated crossing leaves for the indicators: the paper's scalars (peak PSD and its
-//! bin frequency, band powers) and, on one fine zero-padded grid shared by all crossings of a
+//! What one simulated crossing leaves for the indicators: the processor's own reading of it
+//! ([`Shipped`], through crate::shipped: the damping indicator the trailer computes, with the
+//! shipped band), and for the research indicators that are not shipped, the study's own chain
+//! (its own band, [`RESEARCH_BAND_HALF_FRACTION`]): the paper's scalars (peak PSD and its bin
+//! frequency, band powers) and, on one fine zero-padded grid shared by all crossings of a
 //! bridge, the band of four spectra (rectangular and Hann periodograms and Welch of the axle
 //! difference, and the periodogram of the contact-point difference) so that sets of crossings
 //! can be averaged later without simulating again.
@@ -17,14 +20,18 @@ use driveby_dsp::indicators::{Band, band_power, find_peak};
 use driveby_dsp::psd::{
     Detrend, NfftPolicy, PeriodogramOptions, PsdEngine, Spectrum, WelchOptions, Window,
 };
+use driveby_process::damping::DampingIndicator;
 use driveby_vbi::Crossing;
+
+use crate::shipped::ShippedDesign;
 
 use super::cases::{HEADLINE_STATE, STATES};
 
 /// Bin spacing of the fine grid at most this, Hz.
 pub const FINE_DF_HZ: f64 = 0.125;
-/// The peak band: the intact first frequency plus or minus this fraction.
-pub const BAND_HALF_FRACTION: f64 = 0.15;
+/// The research indicators' peak band: the intact first frequency plus or minus this fraction.
+/// The shipped indicator does not use it: the processor chooses its own band.
+pub const RESEARCH_BAND_HALF_FRACTION: f64 = 0.15;
 /// Stored band of the fine spectra: the intact first frequency plus or minus this fraction.
 pub const STORED_HALF_FRACTION: f64 = 0.3;
 
@@ -92,21 +99,44 @@ pub struct Setup {
     /// nominal axle loads, for the predicted excitation at each crossing's speed.
     pub mode: ModeOne,
     pub loads: MovingLoads,
+    /// What the processor would be configured with for this bridge and trailer.
+    pub design: ShippedDesign,
 }
 
 impl Setup {
     pub fn band_for(f1_hz: f64) -> Result<Band> {
         Band::new(
-            (1.0 - BAND_HALF_FRACTION) * f1_hz,
-            (1.0 + BAND_HALF_FRACTION) * f1_hz,
+            (1.0 - RESEARCH_BAND_HALF_FRACTION) * f1_hz,
+            (1.0 + RESEARCH_BAND_HALF_FRACTION) * f1_hz,
         )
         .context("peak band")
+    }
+}
+
+/// The processor's reading of one crossing (crate::shipped::analyze).
+#[derive(Debug, Clone)]
+pub struct Shipped {
+    /// The damping indicator the baselines would compare; `None` if the processor made none.
+    pub indicator: Option<DampingIndicator>,
+    /// The crossing's mean speed as the processor measured it, m/s.
+    pub speed_mps: f64,
+    /// Why the processor made no indicator (its report's error).
+    pub refusal: Option<String>,
+}
+
+impl Shipped {
+    /// `[value, speed, expected fall]` as the processor's baseline and alarm take them.
+    pub fn point(&self) -> Option<[f64; 3]> {
+        self.indicator
+            .map(|d| [d.value, self.speed_mps, d.expected_fall])
     }
 }
 
 /// One crossing, reduced.
 #[derive(Debug, Clone)]
 pub struct Features {
+    /// The processor's own reading: what every "as shipped" number is made of.
+    pub shipped: Shipped,
     pub speed_mps: f64,
     /// The paper's indicator: highest bin of the difference PSD in the band, (m/s^2)^2/Hz.
     pub peak_psd: f64,
@@ -201,6 +231,12 @@ pub fn extract(
     true_loads: &MovingLoads,
     engine: &mut PsdEngine,
 ) -> Result<Features> {
+    let report = crate::shipped::analyze(crossing, &setup.design)?;
+    let shipped = Shipped {
+        indicator: report.damping,
+        speed_mps: report.speed_mps,
+        refusal: report.error.clone(),
+    };
     let fs = crossing.fs_hz();
     let [i_f, i_r] = setup.sensors;
     let (front, rear) = match (crossing.axles.get(i_f), crossing.axles.get(i_r)) {
@@ -308,6 +344,7 @@ pub fn extract(
         .context("fine peak")?
         .freq_hz;
     Ok(Features {
+        shipped,
         speed_mps,
         peak_psd: peak.bin_psd,
         peak_bin_hz: peak.bin_freq_hz,

@@ -13,6 +13,9 @@ use driveby_vbi::{
 };
 use rayon::prelude::*;
 
+use crate::shipped::ShippedDesign;
+use driveby_wire::config::{AnalysisConfig, TrailerResonances};
+
 use super::cases::{Case, STATES, Variation};
 use super::features::{Features, Grid, Setup, extract};
 use crate::rng::Rng;
@@ -113,6 +116,43 @@ fn nominal_half_car(v: &VehicleModel) -> Result<HalfCar> {
     })
 }
 
+/// What the extraction of every crossing of `case` shares: the fine grid, the research band,
+/// the sensor axles of `vehicle` (the simulated trailer), the `nominal` vehicle's half car and
+/// loads, and the processor's design (the bridge owner's configuration) for this bridge.
+pub fn setup_for(
+    case: &Case,
+    f1_hz: f64,
+    vehicle: &VehicleModel,
+    nominal: &VehicleModel,
+    fs_hz: f64,
+) -> Result<Setup> {
+    Ok(Setup {
+        grid: Grid::new(fs_hz, f1_hz)?,
+        f1_hz,
+        band: Setup::band_for(f1_hz)?,
+        sensors: sensor_indices(vehicle)?,
+        spacing_m: vehicle.sensor_spacing_m().context("sensor spacing")?,
+        car: nominal_half_car(nominal)?,
+        mode: ModeOne {
+            span_m: case.span_m,
+            f1_hz,
+            damping_ratio: 0.02,
+        },
+        loads: MovingLoads {
+            offsets_m: nominal.axles.iter().map(|a| a.x_m).collect(),
+            loads_n: nominal.matrices()?.static_loads_n,
+        },
+        // The owner configures the data sheet's trailer and the intact bridge's frequency.
+        design: ShippedDesign::for_vehicle(
+            &case.id,
+            case.span_m,
+            f1_hz,
+            nominal,
+            Some(TrailerResonances::truck_trailer()),
+        )?,
+    })
+}
+
 /// Simulates and reduces every crossing of `case` (all states), in parallel.
 pub fn simulate_case(case: &Case, case_index: usize, var: &Variation, seed: u64) -> Result<Pool> {
     simulate_states(case, case_index, var, seed, STATES.len())
@@ -142,6 +182,7 @@ pub fn simulate_states(
     let mut scenario = Scenario::default_crossing()?;
     scenario.bridge = bridges[0].config.clone();
     scenario.noise.percent = var.noise_percent;
+    scenario.solver.tail_s = crate::shipped::tail_s(&AnalysisConfig::default());
     let len = vehicle.length_m();
     let road_seed = Rng::keyed(seed, &[0x20ad, case_key]).next_u64();
     let road = RoadProfile::iso8608(
@@ -152,23 +193,7 @@ pub fn simulate_states(
         &IsoSynthesis::default(),
     )?;
     let fs_hz = 1.0 / scenario.solver.dt_s;
-    let setup = Setup {
-        grid: Grid::new(fs_hz, f1_hz)?,
-        f1_hz,
-        band: Setup::band_for(f1_hz)?,
-        sensors: sensor_indices(&vehicle)?,
-        spacing_m: vehicle.sensor_spacing_m().context("sensor spacing")?,
-        car: nominal_half_car(&nominal)?,
-        mode: ModeOne {
-            span_m: case.span_m,
-            f1_hz,
-            damping_ratio: 0.02,
-        },
-        loads: MovingLoads {
-            offsets_m: nominal.axles.iter().map(|a| a.x_m).collect(),
-            loads_n: nominal.matrices()?.static_loads_n,
-        },
-    };
+    let setup = setup_for(case, f1_hz, &vehicle, &nominal, fs_hz)?;
     let jobs: Vec<(usize, usize)> = (0..bridges.len())
         .flat_map(|s| (0..case.pool_per_state).map(move |i| (s, i)))
         .collect();

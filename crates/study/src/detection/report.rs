@@ -346,7 +346,7 @@ impl Study {
                     head.deployed
                         .iter()
                         .find(|r| r.state == st && r.baseline_crossings == nb && r.sliding == m)
-                        .map(|r| sig4(r.alarms.rate))
+                        .and_then(|r| r.alarms.map(|a| sig4(a.rate)))
                 };
                 ProcessorAlarm {
                     indicator: Indicator::ExcitationNormSensitivityWeighted.name(),

@@ -250,14 +250,47 @@ fn processor_alarm(out: &mut String, study: &Study, plan: &Plan) {
             .iter()
             .filter(|r| r.baseline_crossings == nb && r.sliding == m)
         {
-            let a = r.alarms;
-            let _ = write!(out, " {:.2} [{:.2}-{:.2}] |", a.rate, a.lo, a.hi);
+            match r.alarms {
+                Some(a) => {
+                    let _ = write!(out, " {:.2} [{:.2}-{:.2}] |", a.rate, a.lo, a.hi);
+                }
+                None => {
+                    let _ = write!(
+                        out,
+                        " not run: indicators for {} of {} crossings |",
+                        r.with_indicator, r.crossings
+                    );
+                }
+            }
         }
         let _ = writeln!(out);
     };
     header(out, "case");
     for o in &study.cases {
         row(out, o, &o.case.id, p.baseline_crossings, p.sliding);
+    }
+    let _ = writeln!(
+        out,
+        "\nCrossings the processor refused (no damping indicator, so neither baseline nor \
+         comparison), per case over all states:\n"
+    );
+    for o in &study.cases {
+        let rows: Vec<_> = o
+            .deployed
+            .iter()
+            .filter(|r| r.baseline_crossings == p.baseline_crossings && r.sliding == p.sliding)
+            .collect();
+        let (with, all) = rows
+            .iter()
+            .fold((0, 0), |(w, a), r| (w + r.with_indicator, a + r.crossings));
+        let reason = rows.iter().find_map(|r| r.refusal.clone());
+        let _ = writeln!(
+            out,
+            "- {}: {} of {all} refused{}",
+            o.case.id,
+            all - with,
+            reason.map_or(String::new(), |r| format!("; for example: {r}"))
+        );
     }
     let head = &study.cases[plan.headline_case];
     let _ = writeln!(

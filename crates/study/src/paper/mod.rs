@@ -4,10 +4,11 @@
 //! Data flow: [`cases`] plans the crossings, [`run`] simulates them in parallel
 //! ([`simulate`] + [`analysis`] per case), [`grouping`] groups the outputs into the paper's
 //! experiments, [`claims`] checks the paper's claims on them, and [`figures`] and [`report`]
-//! write the results.
+//! write the results. Beside the paper's method, every crossing is also read by the shipped
+//! processor (crate::shipped), and [`shipped_section`] reports what that indicator does.
 
 mod analysis;
-mod cases;
+pub mod cases;
 mod claim_list;
 mod claim_noise;
 mod claim_sweeps;
@@ -20,7 +21,8 @@ mod grouping;
 mod plot;
 mod report;
 mod run;
-mod simulate;
+mod shipped_section;
+pub mod simulate;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -50,8 +52,11 @@ pub fn run(args: &PaperArgs) -> Result<()> {
     let summary = grouping::summarize(&plan, &outputs)?;
     let claims = claims::check(&summary);
     let figures = figures::draw_all(&summary, &args.out)?;
+    let sweeps = shipped_section::sweeps(&outputs.cases);
+    shipped_section::write_json(&args.out, &sweeps)?;
     let total_s = start.elapsed().as_secs_f64();
-    report::write(&args.out, &summary, &claims, &figures, total_s)?;
+    let shipped_md = shipped_section::markdown(&sweeps);
+    report::write(&args.out, &summary, &claims, &figures, &shipped_md, total_s)?;
     eprintln!(
         "study paper: {} crossings in {:.1} s on {} threads; {}/{} claims held; wrote {}",
         plan.cases.len(),

@@ -72,6 +72,7 @@ pub fn write(
     summary: &Summary,
     claims: &[Claim],
     figures: &[FigureFile],
+    shipped_md: &str,
     total_s: f64,
 ) -> Result<()> {
     let json = serde_json::to_string_pretty(&Json {
@@ -83,13 +84,19 @@ pub fn write(
     std::fs::write(out.join("summary.json"), json).context("writing summary.json")?;
     std::fs::write(
         out.join("REPORT.md"),
-        markdown(summary, claims, figures, total_s),
+        markdown(summary, claims, figures, shipped_md, total_s),
     )
     .context("writing REPORT.md")?;
     Ok(())
 }
 
-fn markdown(s: &Summary, claims: &[Claim], figures: &[FigureFile], total_s: f64) -> String {
+fn markdown(
+    s: &Summary,
+    claims: &[Claim],
+    figures: &[FigureFile],
+    shipped_md: &str,
+    total_s: f64,
+) -> String {
     let mut m = String::new();
     let (held, not_held, not_run) = tally(claims);
     let _ = writeln!(
@@ -153,6 +160,7 @@ fn markdown(s: &Summary, claims: &[Claim], figures: &[FigureFile], total_s: f64)
     }
     tables(&mut m, s);
     notes(&mut m, s);
+    let _ = writeln!(m, "\n{shipped_md}");
     let _ = writeln!(m, "\n## Figures\n");
     for f in figures {
         let _ = writeln!(m, "### {}\n\n![{}]({})\n", f.caption, f.caption, f.file);

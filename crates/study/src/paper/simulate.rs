@@ -5,15 +5,20 @@
 use anyhow::{Context, Result};
 use driveby_vbi::noise::{add_noise, std_dev};
 use driveby_vbi::{
-    BridgeConfig, Crack, Damping, IsoSynthesis, NoiseConfig, RoadConfig, Scenario, SolverSettings,
-    SpeedProfile, VehicleConfig,
+    Bridge, BridgeConfig, Crack, Damping, IsoSynthesis, NoiseConfig, RoadConfig, Scenario,
+    SolverSettings, SpeedProfile, VehicleConfig,
 };
 
 use super::analysis::{
     KeptSpectrum, PeakReading, SensorPair, band_for, on_deck, read_peak, spectrum,
 };
-use super::cases::{Case, NOISE_PERCENT};
+use driveby_vbi::VehiclePreset;
+use driveby_wire::config::{AnalysisConfig, TrailerResonances};
+use serde::Serialize;
+
+use super::cases::{Case, NOISE_PERCENT, VehicleChoice};
 use crate::rng::{Rng, text_key};
+use crate::shipped::{self, ShippedDesign};
 
 /// Bridge displacement under the two sensor axles against position on the deck (Fig. 3).
 #[derive(Debug, Clone)]
@@ -54,9 +59,59 @@ pub struct CaseOutput {
     pub noise_floor_psd: f64,
     pub spectra: Option<Spectra>,
     pub displacement: Option<Displacement>,
+    /// The processor's own reading of the noise-free crossing (crate::shipped).
+    pub shipped: ShippedReading,
+    /// Its damping indicator on each noisy realisation (`None` where it made none).
+    pub shipped_noisy: Vec<Option<f64>>,
 }
 
-fn scenario(case: &Case) -> Scenario {
+/// What the shipped processor made of one crossing (crate::shipped::analyze): the numbers
+/// its baselines would compare.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShippedReading {
+    /// The damping indicator (ln of the on-deck peak over the moving-load prediction).
+    pub value: Option<f64>,
+    /// The on-deck difference peak it divides, (m/s^2)^2/Hz.
+    pub peak_psd: Option<f64>,
+    /// How far it should fall for 2 % -> 3 % damping at this speed, by the prediction.
+    pub expected_fall: Option<f64>,
+    /// Why there is no indicator, as the processor's report says.
+    pub refusal: Option<String>,
+}
+
+impl ShippedReading {
+    fn of(report: &driveby_process::CrossingReport) -> Self {
+        Self {
+            value: report.damping.map(|d| d.value),
+            peak_psd: report.damping.map(|d| d.peak_psd),
+            expected_fall: report.damping.map(|d| d.expected_fall),
+            refusal: report.error.clone(),
+        }
+    }
+}
+
+/// What the processor would be configured with for `case`: the intact bridge's first frequency
+/// (what a bridge owner knows), the nominal vehicle (a fleet member's owner configures the data
+/// sheet, not the drawn vehicle), and the truck-trailer's resonances (none are known for the
+/// quarter pair).
+pub fn shipped_design(case: &Case) -> Result<ShippedDesign> {
+    let intact = Bridge::build(&BridgeConfig::for_span(case.span_m))?;
+    let f1_hz = *intact
+        .frequencies_hz()
+        .first()
+        .context("the bridge has no mode")?;
+    let (nominal, resonances) = match case.vehicle {
+        VehicleChoice::Preset(VehiclePreset::TruckTrailer) | VehicleChoice::Fleet { .. } => (
+            VehiclePreset::TruckTrailer.model()?,
+            Some(TrailerResonances::truck_trailer()),
+        ),
+        _ => (case.model.clone(), None),
+    };
+    ShippedDesign::for_vehicle("study", case.span_m, f1_hz, &nominal, resonances)
+}
+
+/// The scenario that simulates `case`.
+pub fn scenario(case: &Case) -> Scenario {
     let mut bridge = BridgeConfig::for_span(case.span_m);
     bridge.damping = Damping {
         model: case.damping_model,
@@ -85,6 +140,7 @@ fn scenario(case: &Case) -> Scenario {
         motion: SpeedProfile::constant(case.speed_mps),
         solver: SolverSettings {
             settle_s: case.settle_s,
+            tail_s: shipped::tail_s(&AnalysisConfig::default()),
             ..SolverSettings::default()
         },
         noise: NoiseConfig::default(),
@@ -148,6 +204,9 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
     let rear_spec = spectrum(&rear_acc[rear_window.clone()], fs_hz)?;
     let mid_spec = spectrum(&crossing.midspan_accel_mps2[rear_window.clone()], fs_hz)?;
 
+    let design = shipped_design(case)?;
+    let shipped = ShippedReading::of(&shipped::analyze(crossing, &design)?);
+    let mut shipped_noisy = Vec::with_capacity(case.noise_realisations);
     let mut noisy_diff = Vec::with_capacity(case.noise_realisations);
     for r in 0..case.noise_realisations as u64 {
         let mut front = front_acc.clone();
@@ -167,6 +226,8 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
             ..pair
         };
         noisy_diff.push(read_peak(&spectrum(&noisy.difference()?, fs_hz)?, band)?);
+        let report = shipped::analyze_axles(crossing, &front, &rear, &design)?;
+        shipped_noisy.push(report.damping.map(|d| d.value));
     }
 
     let spectra = case.keep_spectra.then(|| Spectra {
@@ -196,6 +257,8 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
         },
         spectra,
         displacement,
+        shipped,
+        shipped_noisy,
     })
 }
 
