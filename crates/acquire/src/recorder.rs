@@ -395,7 +395,10 @@ impl Recorder {
         if self.due_rotation() {
             return self.close();
         }
-        let interval = self.opts.flush_interval;
+        // A tenth early, so that closing, writing and syncing the chunk (and the wait for
+        // this call) fit in the interval too.
+        let due = self.opts.flush_interval.mul_f64(0.9);
+        let min_spacing = self.opts.flush_interval / 10;
         if self.open.as_ref().is_some_and(|f| {
             let since = f.last_flush.elapsed();
             // By wall time, and by data time too: frames that arrive in a burst (a source or
@@ -403,8 +406,7 @@ impl Recorder {
             // they took. Never more than ten syncs per interval, so a replay run faster than
             // real time does not turn into a storm of fdatasyncs.
             let data_ns = f.pending_span_ns.map_or(0, |(a, b)| b.saturating_sub(a));
-            since >= interval
-                || (Duration::from_nanos(data_ns) >= interval && since >= interval / 10)
+            since >= due || (Duration::from_nanos(data_ns) >= due && since >= min_spacing)
         }) {
             self.sync()?;
             self.apply_retention();
