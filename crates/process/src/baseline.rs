@@ -98,6 +98,10 @@ pub struct BaselineSnapshot {
     /// Crossings excluded from the baseline as gross outliers.
     #[serde(default)]
     pub excluded: u32,
+    /// The analysis band its crossings' peaks were read in, Hz: another band (bridges.toml,
+    /// trailer.toml [resonances]) reads another peak, so the baseline does not carry over.
+    #[serde(default)]
+    pub band_hz: Option<[f64; 2]>,
 }
 
 impl BaselineSnapshot {
@@ -109,7 +113,7 @@ impl BaselineSnapshot {
 }
 
 /// Why a stored baseline was not restored.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RestoreError {
     #[error("baseline of {bridge}: made with indicator {found}, the processor now uses {using}")]
     OtherIndicator {
@@ -122,6 +126,16 @@ pub enum RestoreError {
          or loads), so its indicator values are not comparable"
     )]
     OtherVehicle { bridge: String },
+    #[error(
+        "baseline of {bridge}: made in the analysis band {found:?} Hz, the processor now uses \
+         {using:?} Hz (bridges.toml band or expected_f1_hz, or trailer.toml [resonances], \
+         changed), so its indicator values are not comparable"
+    )]
+    OtherBand {
+        bridge: String,
+        found: Option<[f64; 2]>,
+        using: [f64; 2],
+    },
     #[error("baseline of {bridge}: {what} has {found} values, {expected} expected")]
     Inconsistent {
         bridge: String,
@@ -142,6 +156,8 @@ struct BridgeBaseline {
     recent: VecDeque<Usable>,
     /// Crossings excluded as gross outliers.
     excluded: u32,
+    /// The analysis band of its crossings.
+    band_hz: Option<[f64; 2]>,
     /// Alarm threshold per sliding-set size, computed when first needed.
     thresholds: HashMap<usize, f64>,
 }
@@ -247,6 +263,7 @@ impl Baselines {
                     .map(|((&v, &sp), &f)| (v, sp, f))
                     .collect(),
                 excluded: s.excluded,
+                band_hz: s.band_hz,
                 thresholds: HashMap::new(),
             },
         );
@@ -266,6 +283,7 @@ impl Baselines {
             recent_speeds_mps: b.recent.iter().map(|r| r.1).collect(),
             recent_expected_falls: b.recent.iter().map(|r| r.2).collect(),
             excluded: b.excluded,
+            band_hz: b.band_hz,
         })
     }
 
@@ -288,6 +306,12 @@ impl Baselines {
         let (value, speed, fall) = self.usable(report)?;
         let cfg = self.cfg;
         let b = self.bridges.entry(report.bridge_id.clone()).or_default();
+        if b.band_hz.is_none() {
+            b.band_hz = report
+                .indicators
+                .as_ref()
+                .map(|i| [i.band.lo_hz, i.band.hi_hz]);
+        }
         if b.values.len() < cfg.crossings {
             b.values.push(value);
             b.speeds.push(speed);

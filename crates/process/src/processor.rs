@@ -23,7 +23,7 @@ pub enum Output {
     /// A crossing was analysed (or reported incomplete).
     Report(Box<CrossingReport>),
     /// A bridge's baseline or sliding set changed (store it).
-    Baseline(BaselineSnapshot),
+    Baseline(Box<BaselineSnapshot>),
 }
 
 /// The processor.
@@ -83,12 +83,38 @@ impl Processor {
         }
     }
 
-    /// Restores stored baselines; returns the ones refused (another indicator, inconsistent),
-    /// whose bridges build a new baseline.
+    /// Restores stored baselines; returns the ones refused (another indicator, vehicle or
+    /// analysis band, inconsistent), whose bridges build a new baseline.
     pub fn restore_baselines(&mut self, snapshots: &[BaselineSnapshot]) -> Vec<RestoreError> {
         snapshots
             .iter()
-            .filter_map(|s| self.baselines.restore(s).err())
+            .filter_map(|s| {
+                // A baseline read in another band than this bridge's now is refused (one made
+                // before baselines recorded their band, too); a bridge without a band now has
+                // no crossings to compare, so its baseline is kept as it is.
+                let using = self
+                    .bridges
+                    .iter()
+                    .find(|b| b.id == s.bridge_id)
+                    .and_then(|b| b.analysis_band(self.resonances.as_ref()).ok());
+                // Within 1e-9 relative: a stored band has been through JSON, whose float
+                // parsing may be one ulp off.
+                let same = |a: [f64; 2], b: [f64; 2]| {
+                    a.iter()
+                        .zip(&b)
+                        .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()))
+                };
+                match using {
+                    Some(using) if !s.band_hz.is_some_and(|b| same(b, using)) => {
+                        Some(RestoreError::OtherBand {
+                            bridge: s.bridge_id.clone(),
+                            found: s.band_hz,
+                            using,
+                        })
+                    }
+                    _ => self.baselines.restore(s).err(),
+                }
+            })
             .collect()
     }
 
@@ -297,7 +323,7 @@ impl Processor {
         let id = report.bridge_id.clone();
         self.outputs.push(Output::Report(Box::new(report)));
         if usable && let Some(snapshot) = self.baselines.snapshot(&id) {
-            self.outputs.push(Output::Baseline(snapshot));
+            self.outputs.push(Output::Baseline(Box::new(snapshot)));
         }
     }
 }

@@ -7,6 +7,7 @@
 
 use std::path::Path;
 
+use driveby_process::baseline::{BaselineSnapshot, RestoreError};
 use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file;
 use driveby_process::report::{CrossingReport, QualityFlag};
@@ -54,6 +55,15 @@ fn shipped_resonances_are_the_simulators_trailer_modes() {
 /// The reports of the field report's recording and whether the processor made a baseline of
 /// any of them.
 fn analyze_d5(bridge: BridgeEntry, trailer: &TrailerConfig) -> (Vec<CrossingReport>, bool) {
+    let (reports, snapshot) = analyze_d5_baseline(bridge, trailer);
+    (reports, snapshot.is_some())
+}
+
+/// The reports of the field report's recording and the baseline the processor made of them.
+fn analyze_d5_baseline(
+    bridge: BridgeEntry,
+    trailer: &TrailerConfig,
+) -> (Vec<CrossingReport>, Option<BaselineSnapshot>) {
     let mut p = Processor::new(
         std::slice::from_ref(&bridge),
         trailer,
@@ -71,8 +81,9 @@ fn analyze_d5(bridge: BridgeEntry, trailer: &TrailerConfig) -> (Vec<CrossingRepo
             Output::Axle(_) => {}
         }
     }
-    let learned = baseline_out || p.baseline(&bridge.id).is_some();
-    (reports, learned)
+    let snapshot = p.baseline(&bridge.id);
+    assert_eq!(baseline_out, snapshot.is_some());
+    (reports, snapshot)
 }
 
 fn demo_bridge() -> BridgeEntry {
@@ -170,4 +181,42 @@ fn a_hand_set_band_holding_the_wheel_hop_is_refused_by_name() {
         "{error}"
     );
     assert!(!learned);
+}
+
+#[test]
+fn a_baseline_made_in_another_band_is_not_restored() {
+    let trailer = TrailerConfig::default();
+    let (_, snapshot) = analyze_d5_baseline(demo_bridge(), &trailer);
+    let snapshot = snapshot.expect("a baseline");
+    let band = demo_bridge()
+        .analysis_band(trailer.resonances.as_ref())
+        .expect("band");
+    assert_eq!(snapshot.band_hz, Some(band));
+    let fresh = || Processor::new(&[demo_bridge()], &trailer, &ProcessConfig::default());
+    assert!(
+        fresh()
+            .restore_baselines(std::slice::from_ref(&snapshot))
+            .is_empty()
+    );
+    // The old 4-8 Hz band, and a baseline stored before baselines recorded their band.
+    let old = BaselineSnapshot {
+        band_hz: Some([4.0, 8.0]),
+        ..snapshot.clone()
+    };
+    let unknown = BaselineSnapshot {
+        band_hz: None,
+        ..snapshot
+    };
+    let mut p = fresh();
+    let refused = p.restore_baselines(&[old, unknown]);
+    assert_eq!(refused.len(), 2, "{refused:?}");
+    for e in &refused {
+        assert!(matches!(e, RestoreError::OtherBand { .. }), "{e}");
+        assert!(e.to_string().contains("analysis band"), "{e}");
+    }
+    assert_eq!(
+        p.baseline("demo-15m"),
+        None,
+        "the bridge starts a new baseline"
+    );
 }
