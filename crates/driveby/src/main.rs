@@ -51,6 +51,12 @@ enum Command {
     Replay(cmd::replay::ReplayArgs),
     /// A bridge's crossing history from the results store, with trend and PSD plots.
     Report(cmd::report::ReportArgs),
+    /// Send the stored crossing reports to the fleet's NATS JetStream (store and forward).
+    #[cfg(feature = "uplink")]
+    Uplink(cmd::uplink::UplinkArgs),
+    /// The back office: ingest workers (JetStream to PostgreSQL) and the fleet's status.
+    #[cfg(feature = "fleet")]
+    Fleet(cmd::fleet::FleetArgs),
     /// Run a simulation study and write its figures and report.
     #[cfg(feature = "studies")]
     Study(driveby_study::StudyArgs),
@@ -79,6 +85,10 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cmd::analyze::run(&args),
         Command::Replay(args) => cmd::replay::run(&args),
         Command::Report(args) => cmd::report::run(&args),
+        #[cfg(feature = "uplink")]
+        Command::Uplink(args) => cmd::uplink::run(&args),
+        #[cfg(feature = "fleet")]
+        Command::Fleet(args) => cmd::fleet::run(&args),
         #[cfg(feature = "studies")]
         Command::Study(args) => driveby_study::run(&args),
     };

@@ -26,6 +26,7 @@ pub enum FleetError {
     #[error("nats {what}: {msg}")]
     Nats { what: String, msg: String },
     /// PostgreSQL failed.
+    #[cfg(feature = "back-office")]
     #[error("postgres {what}: {source}")]
     Postgres {
         what: String,
@@ -63,6 +64,7 @@ impl FleetError {
         }
     }
 
+    #[cfg(feature = "back-office")]
     pub(crate) fn pg(what: impl Into<String>) -> impl FnOnce(tokio_postgres::Error) -> Self {
         let what = what.into();
         move |source| Self::Postgres { what, source }

@@ -12,16 +12,22 @@
 //! | [`status`] | bridges, crossings and trailers from PostgreSQL |
 //!
 //! Async code (tokio) stays inside this crate: each entry point has a `*_blocking` form that
-//! runs it on its own small runtime.
+//! runs it on its own small runtime. Feature `back-office` (default) brings [`ingest`], [`pg`]
+//! and [`status`]; a trailer needs only [`uplink`].
 
 pub mod config;
 pub mod connect;
 pub mod envelope;
 pub mod error;
+#[cfg(feature = "back-office")]
 pub mod ingest;
+#[cfg(feature = "back-office")]
 pub mod pg;
+#[cfg(feature = "back-office")]
 pub mod status;
 pub mod subjects;
 pub mod uplink;
 
 pub use error::{FleetError, Result};
+/// The stop signal the `run` functions watch: send `true` to end them.
+pub use tokio::sync::watch;

@@ -11,3 +11,7 @@ pub mod replay;
 pub mod report;
 pub mod sim_out;
 pub mod simulate;
+#[cfg(feature = "fleet")]
+pub mod fleet;
+#[cfg(feature = "uplink")]
+pub mod uplink;

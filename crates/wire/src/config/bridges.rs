@@ -141,15 +141,6 @@ impl BridgeEntry {
         }
     }
 
-    /// The band without regard to the trailer: as configured, else +-40 % around the expected
-    /// frequency. The processor uses [`Self::analysis_band`].
-    pub fn band(&self) -> Option<[f64; 2]> {
-        self.band_hz.or_else(|| {
-            self.expected_f1_hz
-                .map(|f| [(1.0 - BAND_HALF_WIDTH) * f, (1.0 + BAND_HALF_WIDTH) * f])
-        })
-    }
-
     /// The band a crossing's peak is searched in, `[lo, hi]` Hz.
     ///
     /// `band_hz` as configured, refused if it holds one of the trailer's resonances. Otherwise
@@ -343,7 +334,10 @@ mod tests {
         };
         // Without resonances: +-40 %. With them: the upper edge at sqrt(f1 * 8.85) = 7.0744 Hz,
         // the lower one stays at 0.6 f1 (sqrt(f1 * 1.81) = 3.199 Hz is farther out).
-        assert_eq!(b.analysis_band(None), Ok([0.6 * f1, 1.4 * f1]));
+        assert_eq!(
+            b.analysis_band(None),
+            Ok([(1.0 - BAND_HALF_WIDTH) * f1, (1.0 + BAND_HALF_WIDTH) * f1])
+        );
         let [lo, hi] = b.analysis_band(Some(&trailer)).expect("band");
         assert!(
             (lo - 3.393).abs() < 1e-12 && (hi - 7.074_373).abs() < 1e-6,
