@@ -3,6 +3,8 @@
 pub mod acquire;
 pub mod analyze;
 pub mod demo;
+#[cfg(feature = "fleet")]
+pub mod fleet;
 pub mod input_check;
 pub mod modal;
 pub mod process;
@@ -11,7 +13,5 @@ pub mod replay;
 pub mod report;
 pub mod sim_out;
 pub mod simulate;
-#[cfg(feature = "fleet")]
-pub mod fleet;
 #[cfg(feature = "uplink")]
 pub mod uplink;
