@@ -37,6 +37,7 @@ declare -A MAX_EXPOSURE=(
     [driveby-acquire.service]=1.5
     [driveby-process.service]=1.0
     [driveby-can@can0.service]=1.5
+    [driveby-uplink.service]=1.2
 )
 for unit in "$tmp"/*.service; do
     name="$(basename "$unit")"
