@@ -25,7 +25,7 @@ _driveby_setup() {
     # Debian packages: the HIL VM (a Debian kernel under qemu with a busybox initramfs),
     # can-utils for the vcan scenarios, kmod, systemd-analyze; python3-venv where python3 is
     # Debian's own and cannot make a virtual environment without it.
-    local wanted=(qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils kmod systemd)
+    local wanted=(qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils kmod systemd nats-server postgresql)
     if ! python3 -c 'import ensurepip' 2>/dev/null; then wanted+=(python3-venv); fi
     local missing=() p
     if ! command -v dpkg-query >/dev/null; then
