@@ -1,0 +1,126 @@
+#!/usr/bin/env bash
+# A whole fleet on this machine, for a try: three clustered nats-servers with JetStream, a
+# throwaway PostgreSQL, one ingest worker, and three trailers whose results stores are filled
+# by `driveby analyze` from the replay corpus and sent by `driveby uplink`. Prints
+# `driveby fleet status` once every report has arrived, then stops everything it started.
+#
+# Usage: tests/fleet/local-fleet.sh [DRIVEBY_BINARY]   (default: target/release/driveby)
+# Needs nats-server and PostgreSQL (Debian: apt-get install nats-server postgresql).
+# Set KEEP=1 to leave the folder (configs, logs, databases) behind.
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/../.." && pwd)"
+bin="${1:-$repo/target/release/driveby}"
+[ -x "$bin" ] || { echo "local-fleet.sh: no driveby binary at $bin (cargo build --release -p driveby)" >&2; exit 1; }
+command -v nats-server >/dev/null || { echo "local-fleet.sh: nats-server is not installed" >&2; exit 1; }
+pgbin="$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1)"
+[ -x "$pgbin/initdb" ] || { echo "local-fleet.sh: PostgreSQL (initdb) is not installed" >&2; exit 1; }
+
+dir="$(mktemp -d /tmp/driveby-local-fleet.XXXXXX)"
+chmod 0755 "$dir"
+pids=()
+cleanup() {
+    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+    for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+    as_pg "$pgbin/pg_ctl" -D "$dir/pg" -m fast -w stop >/dev/null 2>&1 || true
+    if [ "${KEEP:-0}" = 1 ]; then echo "left in $dir"; else rm -rf "$dir"; fi
+}
+trap cleanup EXIT
+
+# PostgreSQL refuses to run as root: as root, run it as nobody.
+as_pg() {
+    if [ "$(id -u)" = 0 ]; then
+        su -s /bin/bash nobody -c "$(printf '%q ' "$@")"
+    else
+        "$@"
+    fi
+}
+port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+
+trailers=(trailer-01 trailer-02 trailer-03)
+fleet=demo-fleet
+
+# NATS: one account; each trailer may publish only under its own subjects.
+users="{ user: ingest, password: ingest-secret }"
+for t in "${trailers[@]}"; do
+    echo "$t-secret" > "$dir/$t.password"
+    users="$users
+      { user: $t, password: $t-secret, permissions: { publish: { allow: [\"driveby.v1.$fleet.$t.>\"] }, subscribe: { allow: [\"_INBOX.>\"] } } }"
+done
+echo "ingest-secret" > "$dir/ingest.password"
+client=() routes=()
+for i in 0 1 2; do client+=("$(port)"); routes+=("$(port)"); done
+route_list="nats-route://127.0.0.1:${routes[0]}, nats-route://127.0.0.1:${routes[1]}, nats-route://127.0.0.1:${routes[2]}"
+for i in 0 1 2; do
+    cat > "$dir/nats-$i.conf" <<CONF
+server_name: n$i
+listen: 127.0.0.1:${client[$i]}
+jetstream { store_dir: "$dir/js-$i" }
+cluster { name: local-fleet, listen: 127.0.0.1:${routes[$i]}, routes: [$route_list] }
+accounts { FLEET { jetstream: enabled, users: [
+      $users
+] } }
+CONF
+    nats-server -c "$dir/nats-$i.conf" > "$dir/nats-$i.log" 2>&1 &
+    pids+=($!)
+done
+servers="\"nats://127.0.0.1:${client[0]}\", \"nats://127.0.0.1:${client[1]}\", \"nats://127.0.0.1:${client[2]}\""
+
+# PostgreSQL.
+pgport="$(port)"
+mkdir -p "$dir/pg"
+[ "$(id -u)" = 0 ] && chown nobody "$dir/pg"
+as_pg "$pgbin/initdb" -D "$dir/pg" -A trust -U postgres >/dev/null
+as_pg "$pgbin/pg_ctl" -D "$dir/pg" -o "-p $pgport -k $dir/pg -c listen_addresses=127.0.0.1" -l "$dir/pg/log" -w start >/dev/null
+
+cat > "$dir/fleet.toml" <<CONF
+servers = [$servers]
+postgres = "host=127.0.0.1 port=$pgport user=postgres dbname=postgres"
+replicas = 3
+[auth]
+user = "ingest"
+password_file = "$dir/ingest.password"
+CONF
+"$bin" fleet ingest --config "$dir/fleet.toml" --log-format json > "$dir/ingest.log" 2>&1 &
+pids+=($!)
+
+# Trailers: each analyses a part of the replay corpus into its own results store and runs
+# its uplink.
+files=("$repo"/replay/*.mcap)
+expected=0
+for k in "${!trailers[@]}"; do
+    t="${trailers[$k]}"
+    part=("${files[@]:$((k * 3)):4}")
+    "$bin" analyze "${part[@]}" --db "$dir/$t.sqlite" > /dev/null 2>> "$dir/$t.analyze.log" || true
+    n="$(python3 -c 'import sqlite3,sys; print(sqlite3.connect(sys.argv[1]).execute("select count(*) from crossings").fetchone()[0])' "$dir/$t.sqlite")"
+    expected=$((expected + n))
+    cat > "$dir/$t.uplink.toml" <<CONF
+fleet = "$fleet"
+trailer = "$t"
+store = "$dir/$t.sqlite"
+state = "$dir/$t.uplink.sqlite"
+servers = [$servers]
+poll_interval_s = 0.5
+[auth]
+user = "$t"
+password_file = "$dir/$t.password"
+CONF
+    "$bin" uplink --config "$dir/$t.uplink.toml" --log-format json > "$dir/$t.uplink.log" 2>&1 &
+    pids+=($!)
+    echo "==> $t: $n crossings stored, uplink running"
+done
+
+# Wait (at most 60 s) for every report to reach PostgreSQL.
+count() { "$bin" fleet status --config "$dir/fleet.toml" --json 2>/dev/null |
+    python3 -c 'import json,sys; print(json.load(sys.stdin)["crossings"])' 2>/dev/null || echo 0; }
+for _ in $(seq 1 600); do
+    [ "$(count)" = "$expected" ] && break
+    sleep 0.1
+done
+"$bin" fleet status --config "$dir/fleet.toml"
+got="$(count)"
+if [ "$got" != "$expected" ]; then
+    echo "local-fleet.sh: $got of $expected reports arrived; logs in $dir" >&2
+    KEEP=1
+    exit 1
+fi
+echo "==> all $expected reports arrived, once each"
