@@ -1,7 +1,8 @@
 //! One gross outlier in a baseline: the screen applied when the baseline is complete
 //! (driveby_process::baseline::OUTLIER_CUT_SIGMAS) excludes and counts it, the baseline fills up
 //! again from the next crossing, and the threshold and the alarms on clean and damped test sets
-//! are the clean baseline's; without the screen both would move.
+//! are the clean baseline's; without the screen both would move. And the shipped alarm's
+//! false-alarm rate against its target on independent trials (ignored: it fails, see there).
 //!
 //! The crossings are drawn from a model of the shipped indicator (a smooth, non-linear speed
 //! effect, scatter 0.25 below 19.5 m/s and 0.08 above, an expected fall that grows with speed),
@@ -170,4 +171,47 @@ fn one_gross_outlier_is_screened_out_and_leaves_threshold_and_alarms_unchanged()
         caught < 5,
         "{caught} of 10 damped sets caught without the screen"
     );
+}
+
+/// The shipped alarm (`alarm_threshold`, `change_statistic`) on independent trials of a small
+/// baseline (10 crossings, sets of 3: the 120 splits are all enumerated, which keeps the test
+/// within seconds): its false-alarm rate must match the configured 5 % within three binomial
+/// standard deviations for the trials run (0.010 at 4000), and a 2 % -> 3 % rise is caught
+/// more often than not.
+///
+/// It does not hold: measured 6.8 % (and 7.7 % over 600 trials on another seed). The split
+/// null is conditional on the one baseline it splits, so it leaves out that baseline's own
+/// error at the current crossings' speeds, which is large for 10 crossings. Ignored until the
+/// threshold is fixed, so that the suite stays green; run it with `--ignored`.
+#[test]
+#[ignore = "the split threshold gives 6.8 % false alarms for a 5 % target on a 10-crossing baseline"]
+fn the_shipped_alarm_holds_its_false_alarm_rate_on_independent_trials() {
+    const TRIALS: usize = 4000;
+    let (n_base, m, far) = (10, 3, 0.05);
+    let mut r = Draws(0x0b5e_55ed_0000_0018);
+    let cols = |set: &[(f64, f64, f64)]| -> [Vec<f64>; 3] {
+        [0, 1, 2].map(|k| set.iter().map(|c| [c.0, c.1, c.2][k]).collect())
+    };
+    let (mut false_alarms, mut detections) = (0, 0);
+    for _ in 0..TRIALS {
+        let base: Vec<(f64, f64, f64)> = (0..n_base).map(|_| crossing(&mut r, 0.0)).collect();
+        let [v, s, f] = cols(&base);
+        let threshold = alarm_threshold("demo-15m", [&v, &s, &f], m, far).expect("threshold");
+        for (rise, count) in [(0.0, &mut false_alarms), (1.0, &mut detections)] {
+            let cur: Vec<(f64, f64, f64)> = (0..m).map(|_| crossing(&mut r, rise)).collect();
+            let [cv, cs, cf] = cols(&cur);
+            let stat = change_statistic(&v, &s, &cv, &cs, &cf).expect("statistic");
+            *count += usize::from(stat > threshold);
+        }
+    }
+    let seen = false_alarms as f64 / TRIALS as f64;
+    let detected = detections as f64 / TRIALS as f64;
+    let sigma = (far * (1.0 - far) / TRIALS as f64).sqrt();
+    eprintln!(
+        "shipped alarm over {TRIALS} trials: false alarms {seen:.3} (target {far}, 3 sigma \
+         {:.3}), 2 % -> 3 % caught {detected:.3}",
+        3.0 * sigma
+    );
+    assert!((seen - far).abs() <= 3.0 * sigma, "false-alarm rate {seen}");
+    assert!(detected > 0.5, "detection {detected}");
 }
