@@ -51,6 +51,8 @@ enum Command {
     Replay(cmd::replay::ReplayArgs),
     /// A bridge's crossing history from the results store, with trend and PSD plots.
     Report(cmd::report::ReportArgs),
+    /// Is the trailer working? Nodes, GNSS, speed, CAN bus, recording, processor, live.
+    Status(cmd::status::StatusArgs),
     /// Send the stored crossing reports to the fleet's NATS JetStream (store and forward).
     #[cfg(feature = "uplink")]
     Uplink(cmd::uplink::UplinkArgs),
@@ -85,6 +87,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cmd::analyze::run(&args),
         Command::Replay(args) => cmd::replay::run(&args),
         Command::Report(args) => cmd::report::run(&args),
+        Command::Status(args) => cmd::status::run(&args),
         #[cfg(feature = "uplink")]
         Command::Uplink(args) => cmd::uplink::run(&args),
         #[cfg(feature = "fleet")]

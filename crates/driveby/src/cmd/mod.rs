@@ -13,5 +13,6 @@ pub mod replay;
 pub mod report;
 pub mod sim_out;
 pub mod simulate;
+pub mod status;
 #[cfg(feature = "uplink")]
 pub mod uplink;
