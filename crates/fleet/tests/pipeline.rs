@@ -383,3 +383,87 @@ async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
     b_task.await.expect("b ends");
     cluster.kill_all();
 }
+
+#[tokio::test]
+async fn a_message_that_is_not_a_report_is_kept_aside_with_its_reason() {
+    let mut cluster = NatsCluster::start("reject", &users(&["t1"]));
+    let pg = Postgres::start("reject");
+    let dir = TempDir::new("reject");
+    fill_store(&store_path(dir.path(), "t1"), 0, 0, 2);
+    let fleet = fleet_config(&cluster, &pg);
+    let (stats, stop, task) = spawn_worker(&fleet, "w");
+    let (client, _) = driveby_fleet::connect::connect(&fleet.nats, "back office")
+        .await
+        .expect("connect");
+    let js = async_nats::jetstream::new(client);
+    let subject = driveby_fleet::subjects::report_subject(FLEET, "t1");
+    let rows = Source::new(&store_path(dir.path(), "t1"))
+        .after(0, 2)
+        .expect("rows");
+    // A report claiming another trailer than its subject, then bytes that are no JSON.
+    let mut forged = envelope(FLEET, "t1", &rows[0]).expect("envelope");
+    forged.trailer = "t2".into();
+    let raw = |payload: Vec<u8>, id: &str| {
+        let (js, subject, id) = (js.clone(), subject.clone(), id.to_owned());
+        async move {
+            wait_for("the stream", LIMIT, || async {
+                js.send_publish(
+                    subject.clone(),
+                    async_nats::jetstream::message::PublishMessage::build()
+                        .payload(payload.clone().into())
+                        .message_id(id.clone()),
+                )
+                .await
+                .ok()?
+                .await
+                .ok()
+            })
+            .await
+        }
+    };
+    raw(serde_json::to_vec(&forged).expect("json"), "forged").await;
+    raw(b"\x00not json".to_vec(), "garbage").await;
+    let good = envelope(FLEET, "t1", &rows[1]).expect("envelope");
+    assert!(!publish(&js, &subject, &good).await.expect("ack").duplicate);
+
+    let pg_c = pg_client(&pg).await;
+    wait_count(&pg_c, 1, "the one good report").await;
+    wait_for("both rejections", LIMIT, || async {
+        (stats.rejected() == 2).then_some(())
+    })
+    .await;
+    let reasons: Vec<String> = pg_c
+        .query(
+            "SELECT reason FROM rejected_messages ORDER BY stream_seq",
+            &[],
+        )
+        .await
+        .expect("rejected")
+        .iter()
+        .map(|r| r.get(0))
+        .collect();
+    assert_eq!(reasons.len(), 2);
+    assert!(
+        reasons[0].contains("t2") && reasons[0].contains("subject says"),
+        "{}",
+        reasons[0]
+    );
+    assert!(reasons[1].contains("not a JSON"), "{}", reasons[1]);
+    let payload: Vec<u8> = pg_c
+        .query_one(
+            "SELECT payload FROM rejected_messages ORDER BY stream_seq DESC LIMIT 1",
+            &[],
+        )
+        .await
+        .expect("payload")
+        .get(0);
+    assert_eq!(payload, b"\x00not json", "kept byte for byte");
+    let (_, got) = fleet_rows(&pg_c).await;
+    assert_eq!(
+        got.into_iter().collect::<Vec<_>>(),
+        vec![("t1".to_owned(), good.bridge_id.clone(), good.t_enter_ns)]
+    );
+    stop.send(true).expect("stop");
+    task.await.expect("worker ends");
+    cluster.kill_all();
+}

@@ -211,3 +211,29 @@ fn bad_names_and_credentials_are_config_errors_naming_the_key() {
     let msg = UplinkConfig::load(&p).expect_err("batch 0").to_string();
     assert!(msg.contains("batch"), "{msg}");
 }
+
+#[test]
+fn the_shipped_configs_load() {
+    let dir = TempDir::new("shipped");
+    let cfg_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware-config");
+    let secret = write(&dir, "secret", "not-a-real-password\n");
+    let load = |name: &str, from: &str| {
+        let text = std::fs::read_to_string(cfg_dir.join(name)).expect("shipped config");
+        assert!(text.contains(from), "{name} names {from}");
+        write(
+            &dir,
+            name,
+            &text.replace(from, &secret.display().to_string()),
+        )
+    };
+    let up = UplinkConfig::load(&load("uplink.toml", "/etc/driveby/uplink.password"))
+        .expect("uplink.toml loads");
+    assert!(up.nats.tls, "a remote hub gets TLS");
+    assert_eq!(
+        up.store,
+        std::path::Path::new("/var/lib/driveby/process.sqlite")
+    );
+    let fleet = FleetConfig::load(&load("fleet.toml", "/etc/driveby/fleet-ingest.password"))
+        .expect("fleet.toml loads");
+    assert_eq!((fleet.replicas, fleet.durable.as_str()), (3, "ingest"));
+}
