@@ -40,7 +40,7 @@ pub struct RecorderOptions {
     /// Uncompressed chunk size, bytes.
     pub chunk_size_bytes: u64,
     /// Close the open chunk, write it out and fdatasync the file at least this often, in wall
-    /// time and in the messages' time (at most ten times as often in wall time).
+    /// time and in the messages' time (at most a hundred times as often in wall time).
     pub flush_interval: Duration,
     /// Chunk compression.
     pub compression: Compression,
@@ -398,13 +398,15 @@ impl Recorder {
         // A tenth early, so that closing, writing and syncing the chunk (and the wait for
         // this call) fit in the interval too.
         let due = self.opts.flush_interval.mul_f64(0.9);
-        let min_spacing = self.opts.flush_interval / 10;
+        let min_spacing = self.opts.flush_interval / 100;
         if self.open.as_ref().is_some_and(|f| {
             let since = f.last_flush.elapsed();
             // By wall time, and by data time too: frames that arrive in a burst (a source or
             // the disk stalled, the kernel buffered them) hold more stream than the wall time
-            // they took. Never more than ten syncs per interval, so a replay run faster than
-            // real time does not turn into a storm of fdatasyncs.
+            // they took; a catch-up ten times faster than real time would otherwise leave
+            // several intervals of stream unsynced. At most a hundred syncs per interval of
+            // wall time: a replay run as fast as possible syncs once per interval of its own
+            // time, and no faster.
             let data_ns = f.pending_span_ns.map_or(0, |(a, b)| b.saturating_sub(a));
             since >= due || (Duration::from_nanos(data_ns) >= due && since >= min_spacing)
         }) {

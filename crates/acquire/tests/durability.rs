@@ -315,19 +315,22 @@ fn a_burst_of_stream_time_is_synced_before_the_wall_interval() {
         let m = frame(i);
         rec.write(topics::CAN_FRAMES, m.t_ns, &m).expect("write");
     }
+    // A hundredth of the interval after the file opened, the burst is synced, long before
+    // the interval itself.
+    std::thread::sleep(Duration::from_millis(40));
     rec.tick().expect("tick");
-    if opened.elapsed() < Duration::from_millis(200) {
-        assert_eq!(
-            rec.counters().frames_durable,
-            0,
-            "not more often than ten times a wall interval"
-        );
-    }
-    // A tenth of the interval later the burst is synced, long before the interval itself.
-    std::thread::sleep(Duration::from_millis(250));
-    rec.tick().expect("tick");
-    if opened.elapsed() < Duration::from_secs(2) {
+    if opened.elapsed() < Duration::from_secs(1) {
         assert_eq!(rec.counters().frames_durable, 3000);
+    }
+    // Synced again only once the next messages span the interval, or the interval passes.
+    for i in 3000..3100 {
+        let m = frame(i);
+        rec.write(topics::CAN_FRAMES, m.t_ns, &m).expect("write");
+    }
+    std::thread::sleep(Duration::from_millis(40));
+    rec.tick().expect("tick");
+    if opened.elapsed() < Duration::from_secs(1) {
+        assert_eq!(rec.counters().frames_durable, 3000, "0.1 s of stream waits");
     }
     rec.finish().expect("finish");
     let _ = std::fs::remove_dir_all(&dir);
