@@ -12,8 +12,14 @@ use serde::Serialize;
 
 /// Highest frequency kept in stored spectra, Hz.
 pub const KEEP_UP_TO_HZ: f64 = 25.0;
-/// The peak is searched within this fraction either side of the bridge's first frequency.
+/// The peak is searched within this fraction either side of the bridge's first frequency...
 pub const BAND_HALF_FRACTION: f64 = 0.15;
+/// ...or within this many bins either side, whichever is wider, so the band always holds at
+/// least two bins: on the 10 m span at 20 m/s (500 samples, bins 1.95 Hz apart) the 15 % band
+/// around f1 = 8.48 Hz holds a single bin, and a "peak" of one bin is no search at all. Not
+/// wider: at 15 m a third bin (6.84 Hz) is the upper skirt of the vehicles' wheel hop, where
+/// the quarter pair's "peak" then sits on the band's edge, a slope rather than the bridge.
+pub const MIN_BAND_HALF_BINS: f64 = 1.0;
 /// The wider band reported beside it for the quarter pair, to show what a wide band catches.
 pub const WIDE_BAND_HALF_FRACTION: f64 = 0.3;
 
@@ -86,13 +92,11 @@ pub fn on_deck(crossing: &Crossing, offset_m: f64) -> Result<std::ops::Range<usi
     Ok(first..last + 1)
 }
 
-/// Band searched for the bridge peak.
-pub fn band_for(f1_hz: f64) -> Result<Band> {
-    Band::new(
-        (1.0 - BAND_HALF_FRACTION) * f1_hz,
-        (1.0 + BAND_HALF_FRACTION) * f1_hz,
-    )
-    .context("building the peak band")
+/// Band searched for the bridge peak in a spectrum of bin spacing `df_hz`: f1 +/-
+/// [`BAND_HALF_FRACTION`], widened to at least [`MIN_BAND_HALF_BINS`] bins either side.
+pub fn band_for(f1_hz: f64, df_hz: f64) -> Result<Band> {
+    let half_hz = (BAND_HALF_FRACTION * f1_hz).max(MIN_BAND_HALF_BINS * df_hz);
+    Band::new(f1_hz - half_hz, f1_hz + half_hz).context("building the peak band")
 }
 
 /// The paper's PSD of one windowed signal.

@@ -6,26 +6,21 @@ use super::experiments::{PAPER_TABLE3, strictly_falling};
 
 /// Every claim, in the paper's order.
 pub fn all(f: &Facts) -> Vec<Claim> {
-    let mut out =
-        vec![
+    let mut out = vec![
         fig3(f),
-        Draft {
-            id: "C02",
-            source: "Fig. 4",
-            paper: "A single quarter car driven by the difference profile of Fig. 3(b) gives \
-                    exactly the difference of the two axle accelerations (linearity).",
-            parts: &[],
-            criterion: "not reproduced: the study has no prescribed-profile run; C15 checks the \
-                        consequence (the road cancels in the difference)",
-        }
-        .judge(None),
+        linearity(f),
         quarter(f, "C03", "Fig. 5", "fig05-difference", "Rayleigh"),
         quarter(f, "C04", "Fig. 6", "fig06-difference", "hysteresis"),
         models_agree(f),
         crack_fast(f),
         crack_order(f),
         table2(f),
-        table3(f, "C09", "table3", "the simulator's default road (to 4 cycle/m)"),
+        table3(
+            f,
+            "C09",
+            "table3",
+            "the simulator's default road (to 4 cycle/m)",
+        ),
         table3(f, "C10", "table3-fineroad", "a road extended to 8 cycle/m"),
     ];
     out.extend(super::claim_truck::all(f));
@@ -292,4 +287,38 @@ fn table3(f: &Facts, id: &'static str, part: &'static str, road: &str) -> Claim 
 pub fn tally(claims: &[Claim]) -> (usize, usize, usize) {
     let n = |v: Verdict| claims.iter().filter(|c| c.verdict == v).count();
     (n(Verdict::Held), n(Verdict::NotHeld), n(Verdict::NotRun))
+}
+
+fn linearity(f: &Facts) -> Claim {
+    let criterion = format!(
+        "a single quarter car driven by the difference of the pair's inputs (road plus bridge \
+         deflection under each wheel), on a rigid road, against the difference of the pair's \
+         axle accelerations at 20 m/s over class A, after the first second: RMS mismatch below \
+         {} % of the difference's RMS",
+        100.0 * super::LINEARITY_TOLERANCE
+    );
+    let d = Draft {
+        id: "C02",
+        source: "Fig. 4",
+        paper: "A single quarter car driven by the difference profile of Fig. 3(b) gives \
+                exactly the difference of the two axle accelerations (linearity).",
+        parts: &[],
+        criterion: "",
+    };
+    let mut claim = d.judge(f.summary.linearity.map(|l| {
+        (
+            l.mismatch_relative < super::LINEARITY_TOLERANCE,
+            format!(
+                "RMS mismatch {} m/s² against a difference of {} m/s² ({} of it) over {} \
+                 samples, bridge damping {} %",
+                num(l.mismatch_rms_mps2),
+                num(l.difference_rms_mps2),
+                num(l.mismatch_relative),
+                l.samples,
+                l.damping_percent
+            ),
+        )
+    }));
+    claim.criterion = criterion;
+    claim
 }

@@ -82,21 +82,35 @@ fn midspan(f: &Facts) -> Claim {
         source: "Fig. 10(d), Conclusions",
         paper: "The bridge mid-span acceleration peaks at the same 5.86 Hz and is similarly \
                 distinct: the drive-by result is of similar quality to a bridge-mounted sensor.",
-        parts: &["fig10-midspan", "fig10-difference"],
+        parts: &[
+            "fig10-midspan",
+            "fig10-midspan-front-window",
+            "fig10-difference",
+        ],
         criterion: "mid-span peak bins equal the difference's at every damping level and the \
-                    mid-span peak also falls strictly",
+                    mid-span peak also falls strictly; the mid-span PSD over the rear sensor \
+                    axle's time on the deck (the difference's own window) decides, the front \
+                    axle's window is reported beside it",
     };
     let out = (|| {
         let m = f.freqs("fig10-midspan")?;
         let dfr = f.freqs("fig10-difference")?;
         let mp = f.peaks("fig10-midspan")?;
+        let mf = f.freqs("fig10-midspan-front-window")?;
+        let mfp = f.peaks("fig10-midspan-front-window")?;
+        let holds = |freqs: &[f64], peaks: &[f64]| freqs == dfr && strictly_falling(peaks);
         Some((
-            m == dfr && strictly_falling(&mp),
+            holds(&m, &mp),
             format!(
-                "mid-span peak {} (m/s²)²/Hz at {} Hz (falls {:.1} %); difference at {} Hz",
+                "rear axle's window: mid-span peak {} (m/s²)²/Hz at {} Hz (falls {:.1} %); front \
+                 axle's window: {} at {} Hz (falls {:.1} %, would {}hold); difference at {} Hz",
                 nums(&mp),
                 nums(&m),
                 drop_percent(&mp),
+                nums(&mfp),
+                nums(&mf),
+                drop_percent(&mfp),
+                if holds(&mf, &mfp) { "" } else { "not " },
                 nums(&dfr)
             ),
         ))

@@ -122,6 +122,8 @@ pub struct Summary {
     pub damping_levels_percent: Vec<f64>,
     pub experiments: Vec<Experiment>,
     pub displacement: Vec<DisplacementCurve>,
+    /// The linearity check of Fig. 4 (claim C02).
+    pub linearity: Option<super::linearity::Linearity>,
 }
 
 /// Which reading of a case a curve shows.
@@ -131,6 +133,8 @@ pub(super) enum Signal {
     Front,
     Rear,
     Midspan,
+    /// The mid-span sensor over the front sensor axle's window.
+    MidspanFrontWindow,
 }
 
 impl Signal {
@@ -140,6 +144,7 @@ impl Signal {
             Self::Front => o.front,
             Self::Rear => o.rear,
             Self::Midspan => o.midspan,
+            Self::MidspanFrontWindow => o.midspan_front_window,
         }
     }
 
@@ -149,6 +154,7 @@ impl Signal {
             Self::Front => s.front.clone(),
             Self::Rear => s.rear.clone(),
             Self::Midspan => s.midspan.clone(),
+            Self::MidspanFrontWindow => s.midspan_front_window.clone(),
         })
     }
 
@@ -159,6 +165,7 @@ impl Signal {
             Self::Front => format!("axle{a}"),
             Self::Rear => format!("axle{b}"),
             Self::Midspan => "midspan".into(),
+            Self::MidspanFrontWindow => "midspan-front-window".into(),
         }
     }
 }

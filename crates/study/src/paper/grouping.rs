@@ -147,6 +147,7 @@ pub fn summarize(plan: &Plan, outputs: &Outputs) -> Result<Summary> {
         (Signal::Rear, "axle5"),
         (Signal::Diff, "difference"),
         (Signal::Midspan, "midspan"),
+        (Signal::MidspanFrontWindow, "midspan-front-window"),
     ] {
         ex.push(experiment(
             &format!("fig10-{name}"),
@@ -261,6 +262,7 @@ pub fn summarize(plan: &Plan, outputs: &Outputs) -> Result<Summary> {
         damping_levels_percent: plan.size.damping_levels.to_vec(),
         experiments: ex,
         displacement,
+        linearity: None,
     })
 }
 

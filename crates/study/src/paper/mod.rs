@@ -18,6 +18,7 @@ mod experiments;
 mod figures;
 mod figures_sweeps;
 mod grouping;
+pub mod linearity;
 mod plot;
 mod report;
 mod run;
@@ -28,6 +29,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+
+/// Bridge damping of the linearity check (claim C02), percent.
+const LINEARITY_DAMPING_PERCENT: f64 = 2.0;
+
+/// Largest RMS mismatch of the linearity check, relative to the difference signal, that counts
+/// as the paper's "exactly": the time-stepping's own error on the two runs is about 1e-3.
+pub const LINEARITY_TOLERANCE: f64 = 0.01;
 
 /// What the paper study needs from the command line.
 #[derive(Debug, Clone)]
@@ -49,7 +57,8 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         .with_context(|| format!("creating the output folder {}", args.out.display()))?;
     let plan = cases::Plan::paper(args.seed, args.quick)?;
     let outputs = run::run_all(&plan, args.jobs)?;
-    let summary = grouping::summarize(&plan, &outputs)?;
+    let mut summary = grouping::summarize(&plan, &outputs)?;
+    summary.linearity = Some(linearity::check(args.seed, LINEARITY_DAMPING_PERCENT)?);
     let claims = claims::check(&summary);
     let figures = figures::draw_all(&summary, &args.out)?;
     let sweeps = shipped_section::sweeps(&outputs.cases);

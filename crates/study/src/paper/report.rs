@@ -5,9 +5,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use driveby_wire::config::TrailerResonances;
 use serde::Serialize;
 
-use super::analysis::BAND_HALF_FRACTION;
+use super::analysis::{BAND_HALF_FRACTION, MIN_BAND_HALF_BINS};
 use super::claim_list::tally;
 use super::claims::{Claim, num};
 use super::experiments::Summary;
@@ -36,10 +37,13 @@ pub fn method_lines() -> Vec<String> {
          (m/s²)²/Hz (scipy 'density' scaling)."
             .into(),
         format!(
-            "Peak: highest bin within f1 +/- {:.0} % (f1 = first frequency of the simulated \
-             bridge from its modal analysis); peak frequencies are bin frequencies, as the \
-             paper reads them.",
-            100.0 * BAND_HALF_FRACTION
+            "Peak: highest bin within f1 +/- {:.0} % or +/- {} bins, whichever is wider (f1 = \
+             first frequency of the simulated bridge from its modal analysis); peak \
+             frequencies are bin frequencies, as the paper reads them. At highway speed the \
+             band holds few bins (two on the 15 m span; the 15 % band alone would hold one on \
+             the 10 m span); a wider band reaches the vehicles' wheel hop.",
+            100.0 * BAND_HALF_FRACTION,
+            MIN_BAND_HALF_BINS
         ),
         "Noise: 2 % = noise standard deviation 2 % of each axle channel's standard deviation \
          over the record (the simulator's convention, REFERENCE section 3), independent on the \
@@ -248,7 +252,8 @@ fn notes(m: &mut String, s: &Summary) {
     }
     let _ = writeln!(
         m,
-        "- **Which bin is the peak.** The peak is searched within f1 +/- {:.0} %. A vehicle \
+        "- **Which bin is the peak.** The peak is searched within f1 +/- {:.0} % (at least \
+         {MIN_BAND_HALF_BINS} bins either side). A vehicle \
          crossing the bridge sees the bridge mode split to f1 +/- v / (2 L) (4.99 and 6.32 Hz \
          here); the quarter pair's peak sits on the lower branch (4.88 Hz). A wider band \
          (+/- 30 %) reaches the skirt of the cars' wheel-hop resonance (7.8-8.8 Hz), which the \
@@ -273,15 +278,17 @@ fn notes(m: &mut String, s: &Summary) {
     if let Some(p) = first_point(s, "span-span10m") {
         let _ = writeln!(
             m,
-            "- **10 m span.** The window is only {} samples (FFT 512, bins {} Hz); the bin next \
-             to f1 = {} Hz is {} Hz and also collects the trailer's wheel hop (about 8.8 Hz), so \
-             the peak does not follow damping, with or without noise (C24, C25, C28). The paper \
-             found the short spans the most sensitive; here the coarse grid of a short, fast \
-             crossing dominates.",
+            "- **10 m span.** The window is only {} samples (bins {} Hz); the peak bin near \
+             f1 = {} Hz is {} Hz. The substitute trailer's wheel hop ({} Hz) sits on this \
+             span's f1, so the 10 m claims (C24, C25, C28) measure the bridge and the trailer's \
+             own resonance together, and the shipped processor refuses this bridge with this \
+             trailer (section \"The shipped indicator on the same crossings\"). The paper found \
+             the short spans the most sensitive; with this trailer the 10 m span cannot show it.",
             p.samples.unwrap_or(0),
             p.df_hz.map_or("-".into(), num),
             p.bridge_f1_hz.map_or("-".into(), num),
-            p.peak_freq_hz.map_or("-".into(), num)
+            p.peak_freq_hz.map_or("-".into(), num),
+            num(TrailerResonances::truck_trailer().wheel_hop_hz)
         );
     }
     let _ = writeln!(

@@ -40,6 +40,7 @@ pub struct Spectra {
     pub front: KeptSpectrum,
     pub rear: KeptSpectrum,
     pub midspan: KeptSpectrum,
+    pub midspan_front_window: KeptSpectrum,
 }
 
 /// What the study keeps of one case.
@@ -52,7 +53,11 @@ pub struct CaseOutput {
     pub diff: PeakReading,
     pub front: PeakReading,
     pub rear: PeakReading,
+    /// The mid-span sensor over the rear sensor axle's time on the deck (the difference's
+    /// window: the choice the claims use)...
     pub midspan: PeakReading,
+    /// ...and over the front sensor axle's time on the deck, reported beside it (C13).
+    pub midspan_front_window: PeakReading,
     /// Difference-signal peaks with [`NOISE_PERCENT`] noise, one per realisation.
     pub noisy_diff: Vec<PeakReading>,
     /// Density of the added noise in the difference, (m/s^2)^2/Hz: white, 2 (s_f^2 + s_r^2) / fs.
@@ -186,7 +191,6 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
     let rear_window = on_deck(crossing, offsets[ri])?;
     let front_window = on_deck(crossing, offsets[fi])?;
     let fs_hz = crossing.fs_hz();
-    let band = band_for(f1_hz)?;
     let (front_acc, rear_acc) = (
         &crossing.axles[fi].accel_mps2,
         &crossing.axles[ri].accel_mps2,
@@ -200,9 +204,11 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
         window: rear_window.clone(),
     };
     let diff_spec = spectrum(&pair.difference()?, fs_hz)?;
+    let band = band_for(f1_hz, diff_spec.df_hz())?;
     let front_spec = spectrum(&front_acc[front_window.clone()], fs_hz)?;
     let rear_spec = spectrum(&rear_acc[rear_window.clone()], fs_hz)?;
     let mid_spec = spectrum(&crossing.midspan_accel_mps2[rear_window.clone()], fs_hz)?;
+    let mid_front_spec = spectrum(&crossing.midspan_accel_mps2[front_window.clone()], fs_hz)?;
 
     let design = shipped_design(case)?;
     let shipped = ShippedReading::of(&shipped::analyze(crossing, &design)?);
@@ -235,6 +241,7 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
         front: KeptSpectrum::of(&front_spec),
         rear: KeptSpectrum::of(&rear_spec),
         midspan: KeptSpectrum::of(&mid_spec),
+        midspan_front_window: KeptSpectrum::of(&mid_front_spec),
     });
     let displacement = if case.keep_displacement {
         Some(displacement(crossing, fi, ri, spacing_m, case.speed_mps)?)
@@ -249,6 +256,7 @@ pub fn run_case(case: &Case, study_seed: u64) -> Result<CaseOutput> {
         front: read_peak(&front_spec, band)?,
         rear: read_peak(&rear_spec, band)?,
         midspan: read_peak(&mid_spec, band)?,
+        midspan_front_window: read_peak(&mid_front_spec, band)?,
         noisy_diff,
         noise_floor_psd: {
             let sf = NOISE_PERCENT / 100.0 * std_dev(front_acc);
