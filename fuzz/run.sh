@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Long fuzzing run of one target with libFuzzer (cargo-fuzz, nightly Rust):
+#
+#   fuzz/run.sh TARGET [RUNS]        e.g. fuzz/run.sh mcap_read 1000000
+#   fuzz/run.sh list                 the targets
+#
+# Setup once: `cargo install cargo-fuzz --locked` and a nightly toolchain (`rustup toolchain
+# install nightly`). Targets: can_decode, candump, mcap_read, analyze_feed, recover,
+# mcap_source, config; their bodies are fuzz/src/lib.rs (the stable smoke test
+# crates/driveby/tests/fuzz_smoke.rs runs the same functions). Seeds come from the repository's
+# own material (replay/*.mcap, firmware-config/*.toml, candump logs, fuzz/seeds/ made by
+# fuzz/make-seeds.py); new interesting inputs go to fuzz/corpus/TARGET, crashes to
+# fuzz/artifacts/TARGET/ (replay one with `cargo +nightly fuzz run TARGET FILE`).
+#
+# One fuzzing process (one core): the machines are 2-core and shared. A malloc or RSS above
+# 2 GiB counts as a crash, so memory bombs are found, not suffered. The last lines printed are
+# libFuzzer's final stats (stat::number_of_executed_units is the inputs run).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+targets="can_decode candump mcap_read analyze_feed recover mcap_source config"
+target=${1:?usage: fuzz/run.sh TARGET [RUNS] (fuzz/run.sh list for the targets)}
+runs=${2:-1000000}
+case $target in
+list) echo "$targets"; exit 0 ;;
+can_decode) seeds=(fuzz/seeds/can_decode) ;;
+candump) seeds=(fuzz/seeds/candump crates/acquire/tests/data) ;;
+config) seeds=(firmware-config) ;;
+mcap_read | analyze_feed | recover | mcap_source) seeds=(replay fuzz/seeds/mcap) ;;
+*) echo "unknown target $target; one of: $targets" >&2; exit 2 ;;
+esac
+
+mkdir -p "fuzz/corpus/$target" "fuzz/artifacts/$target"
+exec cargo +nightly fuzz run "$target" "fuzz/corpus/$target" "${seeds[@]}" -- \
+    -runs="$runs" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 \
+    -artifact_prefix="fuzz/artifacts/$target/" -print_final_stats=1

@@ -1,0 +1,153 @@
+//! The fuzz targets' bodies, one function per input format that crosses a boundary: the CAN
+//! codec, candump logs, every MCAP reading path and the config files. The libFuzzer targets in
+//! `fuzz_targets/` and the stable smoke test (`crates/driveby/tests/fuzz_smoke.rs`, which
+//! includes this file) call the same functions, so the two cannot drift. Each function must
+//! return for any input without panicking; errors are the expected outcome for most inputs.
+
+use std::io::{Cursor, Write};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use driveby_acquire::recover::recover;
+use driveby_acquire::source::FrameSource;
+use driveby_acquire::source::candump::CandumpSource;
+use driveby_acquire::source::mcap_replay::McapSource;
+use driveby_process::processor::Processor;
+use driveby_process::recording::feed_bytes;
+use driveby_wire::can::{CanFrame, TypedCodec};
+use driveby_wire::config::{
+    AcquireConfig, BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig,
+};
+use driveby_wire::mcap_read::{McapReader, ReadOptions};
+
+/// A target's body.
+pub type Target = fn(&[u8]);
+
+/// Every target, by the name its libFuzzer binary has.
+pub const TARGETS: &[(&str, Target)] = &[
+    ("can_decode", can_decode),
+    ("candump", candump),
+    ("mcap_read", mcap_read),
+    ("analyze_feed", analyze_feed),
+    ("recover", recover_file),
+    ("mcap_source", mcap_source),
+    ("config", config),
+];
+
+/// Most frames a candump or MCAP source target reads of one input (inputs are small).
+const MAX_EVENTS: usize = 100_000;
+
+fn codec() -> Option<&'static TypedCodec> {
+    static CODEC: OnceLock<Option<TypedCodec>> = OnceLock::new();
+    CODEC
+        .get_or_init(|| TypedCodec::from_dbc_str(driveby_wire::DRIVEBY_DBC).ok())
+        .as_ref()
+}
+
+/// A scratch file for the targets whose entry point takes a path, one per process and name.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("driveby-fuzz-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    dir.join(name)
+}
+
+fn write_scratch(name: &str, data: &[u8]) -> Option<PathBuf> {
+    let path = scratch(name);
+    let mut f = std::fs::File::create(&path).ok()?;
+    f.write_all(data).ok()?;
+    Some(path)
+}
+
+/// The CAN codec: id (4 bytes LE), flags (bit 0 extended, bit 1 FD), then the payload.
+pub fn can_decode(data: &[u8]) {
+    let Some(codec) = codec() else { return };
+    if data.len() < 5 {
+        return;
+    }
+    let id = u32::from_le_bytes([data[0], data[1], data[2], data[3]]);
+    let (extended, fd) = (data[4] & 1 != 0, data[4] & 2 != 0);
+    let payload = &data[5..];
+    let _ = codec.decode(id, extended, payload);
+    let _ = codec.database().decode(id, extended, payload);
+    if let Ok(frame) = CanFrame::new(id, extended, fd, payload) {
+        let _ = codec.decode(frame.id, frame.extended, frame.data());
+    }
+}
+
+/// The candump parser through its public entry point, a log file.
+pub fn candump(data: &[u8]) {
+    let Some(path) = write_scratch("candump.log", data) else {
+        return;
+    };
+    let Ok(mut src) = CandumpSource::open(&path) else {
+        return;
+    };
+    for _ in 0..MAX_EVENTS {
+        match src.next_event() {
+            Ok(Some(_)) => {}
+            Ok(None) | Err(_) => break,
+        }
+    }
+}
+
+/// The hardened MCAP layer, with the default and with a small record-length limit.
+pub fn mcap_read(data: &[u8]) {
+    for options in [
+        ReadOptions::default(),
+        ReadOptions::default().with_record_length_limit(4096),
+    ] {
+        if let Ok(reader) = McapReader::new(Cursor::new(data), "fuzz.mcap", options) {
+            for _ in reader {}
+        }
+    }
+}
+
+/// `driveby analyze`'s feed, through to the end of the stream.
+pub fn analyze_feed(data: &[u8]) {
+    let bridges = BridgesConfig::default();
+    let mut p = Processor::new(
+        &bridges.bridges,
+        &TrailerConfig::default(),
+        &ProcessConfig::default(),
+    );
+    if feed_bytes(data, "fuzz.mcap", &mut p).is_ok() {
+        p.finish();
+        let _ = p.take_outputs();
+    }
+}
+
+/// `driveby recover`, file to file.
+pub fn recover_file(data: &[u8]) {
+    let Some(input) = write_scratch("recover-in.mcap", data) else {
+        return;
+    };
+    let _ = recover(&input, &scratch("recover-out.mcap"));
+}
+
+/// The daemon's `mcap:` source.
+pub fn mcap_source(data: &[u8]) {
+    let Some(path) = write_scratch("source.mcap", data) else {
+        return;
+    };
+    let Ok(mut src) = McapSource::open(&path) else {
+        return;
+    };
+    for _ in 0..MAX_EVENTS {
+        match src.next_event() {
+            Ok(Some(_)) => {}
+            Ok(None) | Err(_) => break,
+        }
+    }
+}
+
+/// Every config loader on the same text.
+pub fn config(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let _ = AcquireConfig::from_toml_str(text, "fuzz.toml");
+    let _ = ProcessConfig::from_toml_str(text, "fuzz.toml");
+    let _ = TrailerConfig::from_toml_str(text, "fuzz.toml");
+    let _ = BridgesConfig::from_toml_str(text, "fuzz.toml");
+    let _ = Iceoryx2Config::from_toml_str(text, "fuzz.toml");
+}
