@@ -53,7 +53,8 @@ Exit status:
     64   usage: the command line is wrong
     65   bad input data: a malformed recording or file with nothing driveby can use
     66   missing input: an input file does not exist or cannot be read
-    69   unavailable: no CAN interface, iceoryx2 refused, another acquisition daemon is running
+    69   unavailable: no CAN interface, iceoryx2 refused, another acquisition daemon is running;
+         `driveby status` found something an installer must fix
     70   internal error
     74   I/O error writing or reading files or the results store
     78   configuration error: a config file is missing, malformed or out of range

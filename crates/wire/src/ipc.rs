@@ -364,3 +364,31 @@ impl CrossingReportJson {
         std::str::from_utf8(&self.json[..n]).ok()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_recording_file_name_is_cut_at_a_character_boundary_to_fit() {
+        let mut d = DaemonHealth::default();
+        assert_eq!(d.recording_file(), None);
+        d.set_recording_file("driveby-20261215T201200Z-000.mcap");
+        assert_eq!(
+            d.recording_file(),
+            Some("driveby-20261215T201200Z-000.mcap")
+        );
+        // 63 ASCII bytes and a two-byte character: the character does not fit and is dropped.
+        let long = format!("{}é", "a".repeat(RECORDING_FILE_CAPACITY - 1));
+        d.set_recording_file(&long);
+        assert_eq!(
+            d.recording_file(),
+            Some(&long[..RECORDING_FILE_CAPACITY - 1])
+        );
+        // A shorter name after a longer one leaves none of the longer behind.
+        d.set_recording_file("b.mcap");
+        assert_eq!(d.recording_file(), Some("b.mcap"));
+        assert!(d.recording_file[6..].iter().all(|&b| b == 0));
+        assert_eq!(d.speed_source(), None);
+    }
+}
