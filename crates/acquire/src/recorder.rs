@@ -182,12 +182,10 @@ impl Recorder {
     /// Applies the retention policy now. A failure is counted and logged, never fatal: the
     /// stream matters more than old files.
     pub fn apply_retention(&mut self) {
+        // Without a policy the sweep deletes nothing but still measures the folder's usage.
         let Target::Dir { dir, prefix } = &self.target else {
             return;
         };
-        if self.retention.is_off() {
-            return;
-        }
         let open = self.open.as_ref().map(|f| f.path.as_path());
         match retention::sweep(
             dir,
