@@ -198,6 +198,12 @@ fn a_working_trailer_is_ok_with_both_nodes_at_1000_hz() {
         assert_eq!(n["temperature_c"], 25.0);
     }
     assert_eq!(r["speed"]["source_address"], 0);
+    // The simulator sends a fix and a CCVS1 frame every 100 ms; between two reports 0.2 s
+    // apart that is 2 of each, give or take one at the ends.
+    for rate in [&r["gnss"]["fixes_per_s"], &r["speed"]["samples_per_s"]] {
+        let rate = rate.as_f64().expect("a rate");
+        assert!((4.0..=16.0).contains(&rate), "{rate} per s");
+    }
     assert_eq!(r["gnss"]["fix"], "3D");
     assert_eq!(r["gnss"]["satellites"], 12);
     assert_eq!(r["bus"]["bus_off"], 0);

@@ -98,6 +98,8 @@ pub struct GnssState {
     pub satellites: Option<u8>,
     /// Ground speed of the last fix, m/s.
     pub speed_mps: Option<f64>,
+    /// Fixes per second between the last two reports.
+    pub fixes_per_s: Option<f64>,
 }
 
 /// The vehicle speed the daemon publishes.
@@ -113,6 +115,8 @@ pub struct SpeedState {
     pub samples: u64,
     /// The last one, m/s.
     pub speed_mps: Option<f64>,
+    /// Samples per second between the last two reports.
+    pub samples_per_s: Option<f64>,
 }
 
 /// The CAN bus.
@@ -299,9 +303,11 @@ fn daemon_problems(r: &DaemonReport, limits: &Limits, out: &mut Vec<Problem>) {
     let has_fix = g.fix_type.is_some_and(|f| {
         f >= driveby_wire::can::fix_type::FIX_2D && f != driveby_wire::can::fix_type::TIME_ONLY
     });
-    if late && !has_fix {
+    let gnss_silent = g.fixes_per_s == Some(0.0);
+    if late && (!has_fix || gnss_silent) {
         let why = match (g.fixes, g.fix) {
             (0, _) | (_, None) => "nothing from the receiver".to_owned(),
+            _ if gnss_silent => "the receiver sent nothing since the last report".to_owned(),
             (_, Some(name)) => format!(
                 "last epoch {name}, {} satellites",
                 g.satellites.unwrap_or(0)
@@ -320,6 +326,12 @@ fn daemon_problems(r: &DaemonReport, limits: &Limits, out: &mut Vec<Problem>) {
                  sender ({} frames from others)",
                 r.run_s, r.speed.other_sender_frames
             ),
+        ));
+    }
+    if late && r.speed.source_address.is_some() && r.speed.samples_per_s == Some(0.0) {
+        out.push(Problem::new(
+            "speed",
+            "vehicle speed source silent: no speed since the last report",
         ));
     }
     if r.bus.bus_off > 0 {
@@ -470,6 +482,7 @@ mod tests {
                         fix: Some("3D"),
                         satellites: Some(12),
                         speed_mps: Some(20.0),
+                        fixes_per_s: Some(10.0),
                     },
                     speed: SpeedState {
                         source_address: Some(0),
@@ -477,6 +490,7 @@ mod tests {
                         switches: 1,
                         samples: 1200,
                         speed_mps: Some(20.0),
+                        samples_per_s: Some(10.0),
                     },
                     bus: BusState {
                         frames: 1,
@@ -578,6 +592,25 @@ mod tests {
             let fails_now = whats(&problems(&s, &Limits::default())).contains(&"gnss");
             assert_eq!(fails_now, fails, "fix type {code}");
         }
+    }
+
+    #[test]
+    fn a_receiver_or_speed_sender_gone_quiet_is_a_problem_despite_its_last_value() {
+        let mut s = healthy();
+        let r = report(&mut s);
+        r.gnss.fixes_per_s = Some(0.0);
+        r.speed.samples_per_s = Some(0.0);
+        let p = problems(&s, &Limits::default());
+        assert_eq!(whats(&p), ["gnss", "speed"]);
+        assert_eq!(
+            p[0].message,
+            "no GNSS fix 120 s after start: the receiver sent nothing since the last report"
+        );
+        // One report only: no rate, no verdict on it.
+        let r = report(&mut s);
+        r.gnss.fixes_per_s = None;
+        r.speed.samples_per_s = None;
+        assert_eq!(problems(&s, &Limits::default()), vec![]);
     }
 
     #[test]

@@ -148,12 +148,16 @@ impl Watch {
     }
 
     fn report(&self) -> Option<DaemonReport> {
-        let newest = self
-            .seen
-            .values()
-            .map(|s| s.latest)
-            .max_by_key(|h| h.t_ns)?;
+        let seen = self.seen.values().max_by_key(|s| s.latest.t_ns)?;
+        let newest = seen.latest;
         let d = &newest.daemon;
+        // Counts between the newest report and the one before it, per second.
+        let per_s = |count: fn(&NodeHealth) -> u64| {
+            let b = seen.before?;
+            let dt_s = newest.t_ns.checked_sub(b.t_ns)? as f64 / 1e9;
+            let n = count(&newest).checked_sub(count(&b))?;
+            (dt_s > 0.0).then(|| n as f64 / dt_s)
+        };
         let nodes = self.seen.values().map(|s| self.node_state(s)).collect();
         let gnss = GnssState {
             fixes: d.gnss_fixes,
@@ -161,6 +165,7 @@ impl Watch {
             fix: (d.gnss_fixes > 0).then(|| fix_name(d.gnss_fix)),
             satellites: (d.gnss_fixes > 0).then_some(d.gnss_satellites),
             speed_mps: finite(d.gnss_speed_mps),
+            fixes_per_s: per_s(|h| h.daemon.gnss_fixes),
         };
         let speed = SpeedState {
             source_address: d.speed_source(),
@@ -168,6 +173,7 @@ impl Watch {
             switches: d.speed_source_switches,
             samples: d.speed_samples,
             speed_mps: finite(d.speed_mps),
+            samples_per_s: per_s(|h| h.daemon.speed_samples),
         };
         let bus = BusState {
             frames: d.frames,

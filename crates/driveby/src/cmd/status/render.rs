@@ -122,22 +122,24 @@ fn daemon(o: &mut String, r: &DaemonReport) {
     let g = &r.gnss;
     let _ = writeln!(
         o,
-        "\ngnss       fix {}, {} satellites, {} ({} fixes)",
+        "\ngnss       fix {}, {} satellites, {} ({} fixes, {}/s)",
         g.fix.unwrap_or("none"),
         opt(g.satellites, ""),
         opt_f(g.speed_mps, 1, " m/s"),
-        g.fixes
+        g.fixes,
+        opt_f(g.fixes_per_s, 1, "")
     );
     let sp = &r.speed;
     let _ = writeln!(
         o,
-        "speed      {}, {} ({} samples, {} switches, {} frames from other senders)",
+        "speed      {}, {} ({} samples, {}/s, {} switches, {} frames from other senders)",
         sp.source_address.map_or_else(
             || "NO SOURCE".to_owned(),
             |sa| format!("J1939 SA {sa:#04x}")
         ),
         opt_f(sp.speed_mps, 1, " m/s"),
         sp.samples,
+        opt_f(sp.samples_per_s, 1, ""),
         sp.switches,
         sp.other_sender_frames
     );
