@@ -5,6 +5,11 @@
 //! Two kinds: per-crossing indicators (one value per crossing; the statistic compares the two
 //! sets' means, or a speed-compensated residual), and ensemble indicators (the set's spectra
 //! are averaged first and the indicator is read once per set).
+//!
+//! These are research indicators: every one, the `excitation_norm_*` family included, is read
+//! on the study's own chain and band (super::features, RESEARCH_BAND_HALF_FRACTION), so they can
+//! be compared on equal terms. The shipped processor's indicator and alarm are not among them:
+//! super::deployed runs those on the processor's own readings (crate::shipped).
 
 use driveby_dsp::ensemble::{fine_peak, mean_density};
 use driveby_dsp::indicators::find_peak;

@@ -1,7 +1,9 @@
 //! The paper's signal chain on one simulated crossing: the analysis window (the rear sensor
 //! axle's time on the deck, so the difference covers every deck point once), the speed-derived
 //! lag alignment, the whole-window zero-padded periodogram, and the peak near the bridge
-//! frequency.
+//! frequency. This is the paper's method, which the claims are judged by; it is not what the
+//! processor ships (crate::shipped runs that on the same crossings, and the report sets its
+//! indicator beside the paper's).
 
 use anyhow::{Context, Result, bail};
 use driveby_dsp::align::align_constant_speed;
