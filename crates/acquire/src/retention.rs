@@ -68,7 +68,10 @@ pub fn free_bytes(dir: &Path) -> Result<u64, RetentionError> {
     })?;
     // Both are u64 here but 32 bits wide on 32-bit targets.
     #[allow(clippy::useless_conversion)]
-    let (blocks, size) = (u64::from(s.blocks_available()), u64::from(s.fragment_size()));
+    let (blocks, size) = (
+        u64::from(s.blocks_available()),
+        u64::from(s.fragment_size()),
+    );
     Ok(blocks.saturating_mul(size))
 }
 
