@@ -20,9 +20,38 @@ fn firmware() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware-config")
 }
 
+/// A test's folder and iceoryx2 prefix; removes both when dropped (after the daemons, so
+/// declare it first), iceoryx2's global counter segment of the prefix included.
+struct Scratch {
+    dir: PathBuf,
+    prefix: String,
+}
+
+impl Scratch {
+    /// Files in /dev/shm of this prefix.
+    fn shm_files(&self) -> Vec<String> {
+        let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+            return Vec::new();
+        };
+        entries
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.starts_with(&self.prefix))
+            .collect()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        for f in self.shm_files() {
+            let _ = std::fs::remove_file(Path::new("/dev/shm").join(f));
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
 /// A scratch folder with iceoryx2.toml (own root and prefix), acquire.toml (health every
 /// 0.2 s, a node silent after 0.5 s, recording into `rec/`) and process.toml.
-fn setup(tag: &str) -> PathBuf {
+fn setup(tag: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("driveby-status-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(dir.join("iox")).expect("scratch dir");
@@ -31,7 +60,8 @@ fn setup(tag: &str) -> PathBuf {
         std::fs::copy(fw.join(f), dir.join(f)).expect("copy config");
     }
     let services = std::fs::read_to_string(fw.join("iceoryx2.toml")).expect("iceoryx2.toml");
-    let prefix = format!("st{tag}{}", std::process::id());
+    // Ends in a separator, so no other run's prefix starts with it.
+    let prefix = format!("st-{tag}-{}-", std::process::id());
     let ice = format!(
         "root_path = {:?}\nprefix = {prefix:?}\n{services}",
         dir.join("iox").display().to_string()
@@ -49,7 +79,7 @@ fn setup(tag: &str) -> PathBuf {
     let process = "bridges = \"bridges.toml\"\ntrailer = \"trailer.toml\"\n\
                    iceoryx2 = \"iceoryx2.toml\"\n\n[store]\npath = \"results.sqlite\"\n";
     std::fs::write(dir.join("process.toml"), process).expect("write process.toml");
-    dir
+    Scratch { dir, prefix }
 }
 
 /// A child process ended by SIGTERM when dropped.
@@ -164,7 +194,8 @@ fn json(out: &Output) -> Value {
 
 #[test]
 fn a_working_trailer_is_ok_with_both_nodes_at_1000_hz() {
-    let dir = setup("ok");
+    let scratch = setup("ok");
+    let dir = scratch.dir.clone();
     let _process = start_process(&dir);
     let _acquire = start_acquire(&dir, Path::new("default"));
     let out = status(&dir, &["--json"]);
@@ -242,7 +273,8 @@ fn a_working_trailer_is_ok_with_both_nodes_at_1000_hz() {
 
 #[test]
 fn a_silent_node_fails_the_check_naming_the_node() {
-    let dir = setup("silent");
+    let scratch = setup("silent");
+    let dir = scratch.dir.clone();
     let route = firmware().join("demo/silent-rear-node.toml");
     let _acquire = start_acquire(&dir, &route);
     let out = status(&dir, &["--json"]);
@@ -270,7 +302,8 @@ fn a_silent_node_fails_the_check_naming_the_node() {
 
 #[test]
 fn with_nothing_running_status_says_the_daemon_is_not_running() {
-    let dir = setup("none");
+    let scratch = setup("none");
+    let dir = scratch.dir.clone();
     let out = driveby()
         .arg("status")
         .arg("--config")
@@ -291,4 +324,11 @@ fn with_nothing_running_status_says_the_daemon_is_not_running() {
         stderr.contains("problem: processor not running"),
         "{stderr}"
     );
+    // The health service it opened went with it: only iceoryx2's global counter is left.
+    let left: Vec<String> = scratch
+        .shm_files()
+        .into_iter()
+        .filter(|f| !f.ends_with(".global_mgmt"))
+        .collect();
+    assert_eq!(left, Vec::<String>::new());
 }
