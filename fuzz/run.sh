@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Long fuzzing run of one target with libFuzzer (cargo-fuzz, nightly Rust):
 #
-#   fuzz/run.sh TARGET [RUNS]        e.g. fuzz/run.sh mcap_read 1000000
+#   fuzz/run.sh TARGET [RUNS [SECONDS]]  e.g. fuzz/run.sh mcap_read 1000000 (SECONDS: stop
+#                                         earlier, after that much time)
 #   fuzz/run.sh list                 the targets
 #
 # Setup once: `cargo install cargo-fuzz --locked` and a nightly toolchain (`rustup toolchain
@@ -12,6 +13,9 @@
 # fuzz/make-seeds.py); new interesting inputs go to fuzz/corpus/TARGET, crashes to
 # fuzz/artifacts/TARGET/ (replay one with `cargo +nightly fuzz run TARGET FILE`).
 #
+# FUZZ_PREBUILT=1 fuzz/run.sh ... runs the binaries of the last `cargo +nightly fuzz build`
+# without rebuilding (cargo fuzz run rebuilds whenever a source changed).
+#
 # One fuzzing process (one core): the machines are 2-core and shared. A malloc or RSS above
 # 2 GiB counts as a crash, so memory bombs are found, not suffered. The last lines printed are
 # libFuzzer's final stats (stat::number_of_executed_units is the inputs run).
@@ -19,8 +23,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 targets="can_decode candump mcap_read analyze_feed recover mcap_source config"
-target=${1:?usage: fuzz/run.sh TARGET [RUNS] (fuzz/run.sh list for the targets)}
+target=${1:?usage: fuzz/run.sh TARGET [RUNS [SECONDS]] (fuzz/run.sh list for the targets)}
 runs=${2:-1000000}
+seconds=${3:-0}
 case $target in
 list) echo "$targets"; exit 0 ;;
 can_decode) seeds=(fuzz/seeds/can_decode) ;;
@@ -31,6 +36,10 @@ mcap_read | analyze_feed | recover | mcap_source) seeds=(replay fuzz/seeds/mcap)
 esac
 
 mkdir -p "fuzz/corpus/$target" "fuzz/artifacts/$target"
-exec cargo +nightly fuzz run "$target" "fuzz/corpus/$target" "${seeds[@]}" -- \
-    -runs="$runs" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 \
-    -artifact_prefix="fuzz/artifacts/$target/" -print_final_stats=1
+flags=(-runs="$runs" -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10
+    -artifact_prefix="fuzz/artifacts/$target/" -print_final_stats=1)
+if [ "${FUZZ_PREBUILT:-0}" = 1 ]; then
+    # The binary `cargo +nightly fuzz build` made, as it is: no rebuild while the tree changes.
+    exec "fuzz/target/x86_64-unknown-linux-gnu/release/$target" "fuzz/corpus/$target" "${seeds[@]}" "${flags[@]}"
+fi
+exec cargo +nightly fuzz run "$target" "fuzz/corpus/$target" "${seeds[@]}" -- "${flags[@]}"
