@@ -117,6 +117,11 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
     let fleet = fleet_config(&cluster, &pg);
     let (a_stats, a_stop, a_task) = spawn_worker(&fleet, "a");
     let (b_stats, b_stop, b_task) = spawn_worker(&fleet, "b");
+    // Both workers wait on the consumer before the first report is sent.
+    wait_for("both workers consuming", LIMIT, || async {
+        (a_stats.consuming() == 1 && b_stats.consuming() == 1).then_some(())
+    })
+    .await;
     let (stop_tx, stop_rx) = watch::channel(false);
     let uplinks: Vec<_> = trailers
         .iter()
@@ -124,12 +129,10 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
         .collect();
     let client = pg_client(&pg).await;
     wait_count(&client, 200, "the first 200 reports").await;
-    // Both workers took part; then one stops and the other carries on alone.
+    // The two workers stored them between them (how JetStream shares the pull requests out
+    // under a light load is its business: sometimes one worker gets them all); then one
+    // stops and the other carries on alone.
     assert_eq!(a_stats.stored() + b_stats.stored(), 200);
-    assert!(
-        a_stats.stored() > 0 && b_stats.stored() > 0,
-        "the load is split"
-    );
     a_stop.send(true).expect("stop a");
     a_task.await.expect("worker a ends");
     let a_before = a_stats.stored();
