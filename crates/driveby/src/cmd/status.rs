@@ -8,6 +8,7 @@
 mod check;
 mod gather;
 mod render;
+mod snapshot;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -21,8 +22,9 @@ use driveby_wire::config::{AcquireConfig, Iceoryx2Config, ProcessConfig};
 use serde::Serialize;
 
 use crate::exit_code::Code;
-use check::{Limits, Problem, Snapshot};
+use check::{Limits, Problem};
 use gather::{ProcessorRef, Watch};
+use snapshot::Snapshot;
 
 #[derive(Args, Debug)]
 pub struct StatusArgs {

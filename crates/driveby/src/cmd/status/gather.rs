@@ -19,7 +19,7 @@ use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode};
 use iceoryx2::service::ipc;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use super::check::{
+use super::snapshot::{
     AcquireState, BusState, DaemonReport, GnssState, LastCrossing, NodeState, ProcessorState,
     RecordingState, Snapshot, SpeedState,
 };

@@ -3,7 +3,8 @@
 
 use std::fmt::Write;
 
-use super::check::{DaemonReport, Problem, Snapshot};
+use super::check::Problem;
+use super::snapshot::{DaemonReport, Snapshot};
 
 const MIB: f64 = 1024.0 * 1024.0;
 
