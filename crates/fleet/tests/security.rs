@@ -17,10 +17,14 @@ const LIMIT: Duration = Duration::from_secs(25);
 
 #[tokio::test]
 async fn trailer_a_cannot_publish_as_trailer_b() {
-    let cluster = NatsCluster::start(
-        "perm",
-        &[User::trailer("ta"), User::trailer("tb"), User::ingest()],
-    );
+    // Trailer C signs in with an nkey instead of a password.
+    let users = [
+        User::trailer("ta"),
+        User::trailer("tb"),
+        User::trailer_nkey("tc"),
+        User::ingest(),
+    ];
+    let cluster = NatsCluster::start("perm", &users);
     let dir = TempDir::new("perm");
     let store = dir.path().join("results.sqlite");
     fill_store(&store, 0, 0, 5);
@@ -87,11 +91,21 @@ async fn trailer_a_cannot_publish_as_trailer_b() {
         );
     }
     assert_eq!(honest.sent().expect("sent"), 5);
+
+    // An nkey-authenticated trailer publishes under its own subject as well.
+    let mut by_nkey = Uplink::connect(config("tc", &users[2]))
+        .await
+        .expect("connect");
+    let end = Instant::now() + LIMIT;
+    while by_nkey.round().await.expect("round").backlog > 0 {
+        assert!(Instant::now() < end, "trailer C's reports were not taken");
+    }
+    assert_eq!(by_nkey.sent().expect("sent"), 5);
     let info = stream.info().await.expect("stream info");
     assert_eq!(info.config.name, STREAM);
     assert_eq!(
-        info.state.messages, 5,
-        "nothing of the forger's reached the stream"
+        info.state.messages, 10,
+        "A's and C's reports, nothing of the forger's"
     );
 }
 

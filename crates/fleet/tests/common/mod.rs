@@ -70,11 +70,13 @@ where
     }
 }
 
-/// A NATS user of the test cluster; `publish` limits what it may publish to.
+/// A NATS user of the test cluster; `publish` limits what it may publish to. With `nkey_seed`
+/// it authenticates by its nkey instead of name and password.
 pub struct User {
     pub name: String,
     pub password: String,
     pub publish: Option<String>,
+    pub nkey_seed: Option<String>,
 }
 
 impl User {
@@ -85,6 +87,15 @@ impl User {
             publish: Some(driveby_fleet::subjects::trailer_publish_permission(
                 FLEET, name,
             )),
+            nkey_seed: None,
+        }
+    }
+    /// A trailer that signs in with a fresh nkey pair.
+    pub fn trailer_nkey(name: &str) -> Self {
+        let pair = nkeys::KeyPair::new_user();
+        Self {
+            nkey_seed: Some(pair.seed().expect("a user key has a seed")),
+            ..Self::trailer(name)
         }
     }
     pub fn ingest() -> Self {
@@ -92,9 +103,13 @@ impl User {
             name: "ingest".into(),
             password: "pw-ingest".into(),
             publish: None,
+            nkey_seed: None,
         }
     }
     pub fn credentials(&self) -> driveby_fleet::config::Credentials {
+        if let Some(seed) = &self.nkey_seed {
+            return driveby_fleet::config::Credentials::NkeySeed(seed.clone());
+        }
         driveby_fleet::config::Credentials::UserPassword {
             user: self.name.clone(),
             password: self.password.clone(),
@@ -131,12 +146,22 @@ impl NatsCluster {
             .join(", ");
         let users_conf = users
             .iter()
-            .map(|u| match &u.publish {
-                None => format!("{{ user: \"{}\", password: \"{}\" }}", u.name, u.password),
-                Some(p) => format!(
-                    "{{ user: \"{}\", password: \"{}\", permissions: {{ publish: {{ allow: [\"{p}\"] }}, subscribe: {{ allow: [\"_INBOX.>\"] }} }} }}",
-                    u.name, u.password
-                ),
+            .map(|u| {
+                let who = match &u.nkey_seed {
+                    Some(seed) => format!(
+                        "nkey: \"{}\"",
+                        nkeys::KeyPair::from_seed(seed)
+                            .expect("seed")
+                            .public_key()
+                    ),
+                    None => format!("user: \"{}\", password: \"{}\"", u.name, u.password),
+                };
+                match &u.publish {
+                    None => format!("{{ {who} }}"),
+                    Some(p) => format!(
+                        "{{ {who}, permissions: {{ publish: {{ allow: [\"{p}\"] }}, subscribe: {{ allow: [\"_INBOX.>\"] }} }} }}"
+                    ),
+                }
             })
             .collect::<Vec<_>>()
             .join("\n      ");
