@@ -34,7 +34,19 @@ pub fn fleet_error(e: FleetError) -> anyhow::Error {
         FleetError::Migration(_) => Code::DataErr,
         FleetError::Runtime(_) => Code::Internal,
     };
-    Failure::error(code, e.to_string())
+    // The whole chain on one line: "postgres connecting (...): error connecting to server:
+    // Connection refused (os error 111)".
+    let mut message = e.to_string();
+    let mut cause = std::error::Error::source(&e);
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !message.contains(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+        cause = c.source();
+    }
+    Failure::error(code, message)
 }
 
 /// A stop signal that turns true on SIGTERM or SIGINT.
