@@ -241,8 +241,10 @@ pub async fn run_worker(
     stats.consuming.fetch_add(1, Ordering::Relaxed);
     let mut delay = Duration::from_millis(100);
     while !*stop.borrow() {
+        // A waiting pull (not `fetch`, which returns at once when nothing is there and would
+        // spin an idle worker): up to `batch` messages, or what came within half a second.
         let fetched = consumer
-            .fetch()
+            .batch()
             .max_messages(cfg.batch)
             .expires(Duration::from_millis(500))
             .messages()
