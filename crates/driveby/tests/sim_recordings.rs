@@ -1,6 +1,7 @@
 //! `driveby acquire --source sim:... --record DIR` records whole crossings: the simulator runs on
 //! past the bridge long enough for the processor's window, so `driveby analyze` on the
-//! recording reports every crossing complete, the last one included.
+//! recording reports every crossing complete, the last one included; and `analyze --db` run
+//! twice on the same recording stores each crossing once.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -35,17 +36,23 @@ fn recordings(dir: &Path) -> Vec<String> {
     files
 }
 
-/// Records `scenario` and returns `analyze --json`'s reports.
-fn record_and_analyze(scenario: &str) -> Vec<serde_json::Value> {
-    let dir = scratch(scenario);
+/// Records `scenario` into `dir`; returns the files.
+fn record(scenario: &str, dir: &Path) -> Vec<String> {
     let source = format!("sim:{scenario}");
     let rec = dir.display().to_string();
     let (ok, _, err) = driveby(&[
         "acquire", "--source", &source, "--record", &rec, "--no-ipc", "--log", "json",
     ]);
     assert!(ok, "acquire failed: {err}");
-    let files = recordings(&dir);
+    let files = recordings(dir);
     assert!(!files.is_empty(), "no recording in {rec}");
+    files
+}
+
+/// Records `scenario` and returns `analyze --json`'s reports.
+fn record_and_analyze(scenario: &str) -> Vec<serde_json::Value> {
+    let dir = scratch(scenario);
+    let files = record(scenario, &dir);
     let mut args = vec!["analyze", "--json"];
     args.extend(files.iter().map(String::as_str));
     let (ok, out, err) = driveby(&args);
@@ -81,4 +88,21 @@ fn sim_default_records_a_complete_crossing() {
 #[test]
 fn sim_route_records_three_complete_crossings() {
     assert_complete(&record_and_analyze("route"), 3);
+}
+
+#[test]
+fn analyze_twice_into_one_database_stores_each_crossing_once() {
+    let dir = scratch("db-twice");
+    let files = record("route", &dir.join("rec"));
+    let db = dir.join("results.sqlite").display().to_string();
+    for _ in 0..2 {
+        let mut args = vec!["analyze", "--json", "--db", &db];
+        args.extend(files.iter().map(String::as_str));
+        let (ok, out, err) = driveby(&args);
+        assert!(ok, "analyze failed: {err}");
+        assert_eq!(out.lines().count(), 3, "three crossings reported each time");
+    }
+    let store = driveby_process::store::Store::open(&db).expect("open the results store");
+    assert_eq!(store.count().expect("count"), 3, "stored once each");
+    let _ = std::fs::remove_dir_all(&dir);
 }
