@@ -1,7 +1,10 @@
 //! The README's first command, `driveby demo`, end to end: simulator, daemon, iceoryx2 and
 //! processor as real child processes over the ten-crossing demo route. The first five crossings
-//! (2 % damping) form the baseline and raise no alarm; the five at 5 % all alarm, each with the
-//! indicator fallen below the baseline.
+//! (2 % damping) form the baseline and raise no alarm. The sixth, the first at 5 %, cannot: alone
+//! against five it is one split in six of the pool, so no threshold at a 5 % false-alarm rate
+//! lies below it (driveby_process::baseline::change_alarm). From the seventh on (two or more
+//! 5 % crossings in the sliding set) every crossing alarms, the indicator fallen below the
+//! baseline.
 //!
 //! It runs as on a fresh machine: in an iceoryx2 world of its own (a root folder that does not
 //! exist yet and a file prefix nothing in /dev/shm has), so iceoryx2 makes everything from
@@ -98,6 +101,8 @@ fn demo_alarms_on_every_crossing_after_the_damping_step_and_none_before() {
         assert_eq!(r.damping_indicator.as_deref(), Some("excitation_norm"));
         if i < 5 {
             assert_eq!(r.warning, None, "crossing {} is a baseline crossing", i + 1);
+        } else if i == 5 {
+            assert_eq!(r.warning, Some(false), "crossing 6 alone cannot reach 5 %: {stdout}");
         } else {
             assert_eq!(r.warning, Some(true), "crossing {}: {stdout}", i + 1);
             let (stat, threshold) = (r.statistic.expect("stat"), r.threshold.expect("threshold"));

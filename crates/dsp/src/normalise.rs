@@ -8,8 +8,9 @@
 //!   (typically its logarithm) against speed; a current crossing is judged by its residual from
 //!   that line, so a month of slower traffic does not look like a change of the bridge.
 //! - [`speed_matched_change`]: the same against the baseline read off at each current crossing's
-//!   speed without assuming a shape, and [`split_null`], the distribution of such a change under
-//!   "no change" from splits of the baseline itself (the per-bridge alarm threshold).
+//!   speed without assuming a shape, and [`split_null`] / [`split_null_by`], the distribution of
+//!   such a change under "no change" from splits of a set of crossings (the processor splits
+//!   baseline and current set together: a permutation test, its per-bridge alarm threshold).
 //! - [`speed_weighted_change`]: the speed-matched residuals averaged with weights that trust
 //!   each current crossing as much as the baseline's own scatter at that speed allows (near a
 //!   cancellation speed the indicator scatters several times more than elsewhere).

@@ -12,10 +12,15 @@
 //! The statistic is "baseline minus current" in units of that expected fall, so it is positive
 //! when the indicator fell (the bridge returned less energy near f1 than at the same speed
 //! before: damping rose), and about 1 when it fell as much as 2 % -> 3 % damping would. The alarm
-//! threshold is calibrated on the bridge itself: the upper `false_alarm_rate` quantile of the
-//! same statistic over splits of the baseline into a pseudo-baseline and a pseudo-current set
-//! of the same size (driveby_dsp::normalise::split_null). No distribution is assumed;
-//! the splits are fixed by the bridge id, so live and offline runs raise the same alarms.
+//! is a permutation test on the bridge's own crossings: the threshold is the upper
+//! `false_alarm_rate` quantile of the same statistic over splits of the pool (baseline and
+//! current set together) into a baseline and a current set of the real sizes
+//! (driveby_dsp::normalise::split_null_by). With no change every crossing of the pool is
+//! exchangeable, so the real split is one draw among the splits and the false-alarm rate holds
+//! whatever the distribution and however short the baseline. (Splitting the baseline alone
+//! leaves out the baseline's own error at the current speeds: on a 10-crossing baseline it gave
+//! 6.8 % false alarms for 5 %.) The splits are fixed by the bridge id and the set sizes, so live
+//! and offline runs raise the same alarms.
 //!
 //! One gross outlier in a baseline (another truck, a crossing the detector cut wrong, a truck
 //! braking on the deck with a clean quality record) would move both: the speed-matched
@@ -38,7 +43,7 @@ use serde::{Deserialize, Serialize};
 use crate::damping::IndicatorKind;
 use crate::report::CrossingReport;
 
-/// Splits of the baseline drawn for the alarm threshold (all of them when there are fewer).
+/// Splits of the pool drawn for the alarm threshold (all of them when there are fewer).
 pub const NULL_DRAWS: usize = 2000;
 
 /// A baseline crossing farther than this from the speed-matched baseline of the others, in
@@ -158,8 +163,6 @@ struct BridgeBaseline {
     excluded: u32,
     /// The analysis band of its crossings.
     band_hz: Option<[f64; 2]>,
-    /// Alarm threshold per sliding-set size, computed when first needed.
-    thresholds: HashMap<usize, f64>,
 }
 
 impl BridgeBaseline {
@@ -264,7 +267,6 @@ impl Baselines {
                     .collect(),
                 excluded: s.excluded,
                 band_hz: s.band_hz,
-                thresholds: HashMap::new(),
             },
         );
         Ok(())
@@ -316,7 +318,6 @@ impl Baselines {
             b.values.push(value);
             b.speeds.push(speed);
             b.falls.push(fall);
-            b.thresholds.clear();
             if b.values.len() == cfg.crossings {
                 b.screen(&report.bridge_id, cfg.crossings);
             }
@@ -330,18 +331,14 @@ impl Baselines {
         let cur_s: Vec<f64> = b.recent.iter().map(|r| r.1).collect();
         let cur_f: Vec<f64> = b.recent.iter().map(|r| r.2).collect();
         let m = cur_v.len();
-        let statistic = change_statistic(&b.values, &b.speeds, &cur_v, &cur_s, &cur_f)?;
+        let base = [&b.values[..], &b.speeds[..], &b.falls[..]];
+        let (statistic, threshold) = change_alarm(
+            &report.bridge_id,
+            base,
+            [&cur_v, &cur_s, &cur_f],
+            cfg.false_alarm_rate,
+        )?;
         let expected = speed_matched_baseline(&b.values, &b.speeds).ok()?(speed);
-        let threshold = match b.thresholds.get(&m) {
-            Some(&t) => t,
-            None => {
-                let far = cfg.false_alarm_rate;
-                let base = [&b.values[..], &b.speeds[..], &b.falls[..]];
-                let t = alarm_threshold(&report.bridge_id, base, m, far)?;
-                b.thresholds.insert(m, t);
-                t
-            }
-        };
         Some(ChangeStat {
             indicator: self.indicator,
             value,
@@ -379,28 +376,40 @@ pub fn change_statistic(
     .map(|c| -c)
 }
 
-/// The alarm threshold of [`change_statistic`] for `m` current crossings: its upper
-/// `false_alarm_rate` quantile over splits of the baseline (`[values, speeds, expected falls]`)
-/// into `m` pseudo-current crossings and the rest, the splits fixed by `bridge_id`.
-pub fn alarm_threshold(
+/// The change statistic of `current` against `base` (each `[values, speeds, expected falls]`)
+/// and its alarm threshold: the upper `false_alarm_rate` quantile of the statistic over splits
+/// of baseline and current together into sets of the same two sizes, the splits fixed by
+/// `bridge_id` and the sizes. Alarm when the statistic is above the threshold.
+pub fn change_alarm(
     bridge_id: &str,
     base: [&[f64]; 3],
-    m: usize,
+    current: [&[f64]; 3],
     false_alarm_rate: f64,
-) -> Option<f64> {
-    let seed = fnv1a(bridge_id.as_bytes()) ^ m as u64;
+) -> Option<(f64, f64)> {
     let [values, speeds, falls] = base;
-    if speeds.len() != values.len() || falls.len() != values.len() {
+    let [cur_v, cur_s, cur_f] = current;
+    if speeds.len() != values.len()
+        || falls.len() != values.len()
+        || cur_s.len() != cur_v.len()
+        || cur_f.len() != cur_v.len()
+    {
         return None;
     }
-    let null = split_null_by(values.len(), m, NULL_DRAWS, seed, |in_current| {
-        let (base_v, cur_v) = partition(values, in_current);
-        let (base_s, cur_s) = partition(speeds, in_current);
-        let (_, cur_f) = partition(falls, in_current);
-        sensitivity_weighted_change(&base_v, &base_s, &cur_v, &cur_s, &cur_f).map(|c| -c)
+    let statistic = change_statistic(values, speeds, cur_v, cur_s, cur_f)?;
+    let (n, m) = (values.len(), cur_v.len());
+    let pool =
+        |base: &[f64], cur: &[f64]| -> Vec<f64> { base.iter().chain(cur).copied().collect() };
+    let (pv, ps, pf) = (pool(values, cur_v), pool(speeds, cur_s), pool(falls, cur_f));
+    let seed = fnv1a(bridge_id.as_bytes()) ^ ((n as u64) << 32 | m as u64);
+    let null = split_null_by(n + m, m, NULL_DRAWS, seed, |in_current| {
+        let (base_v, split_v) = partition(&pv, in_current);
+        let (base_s, split_s) = partition(&ps, in_current);
+        let (_, split_f) = partition(&pf, in_current);
+        sensitivity_weighted_change(&base_v, &base_s, &split_v, &split_s, &split_f).map(|c| -c)
     })
     .ok()?;
-    threshold_at_far(&null, false_alarm_rate).ok()
+    let threshold = threshold_at_far(&null, false_alarm_rate).ok()?;
+    Some((statistic, threshold))
 }
 
 /// 64-bit FNV-1a: a fixed seed per bridge id.

@@ -2,14 +2,14 @@
 //! (driveby_process::baseline::OUTLIER_CUT_SIGMAS) excludes and counts it, the baseline fills up
 //! again from the next crossing, and the threshold and the alarms on clean and damped test sets
 //! are the clean baseline's; without the screen both would move. And the shipped alarm's
-//! false-alarm rate against its target on independent trials (ignored: it fails, see there).
+//! false-alarm rate against its target on independent trials of a short baseline.
 //!
 //! The crossings are drawn from a model of the shipped indicator (a smooth, non-linear speed
 //! effect, scatter 0.25 below 19.5 m/s and 0.08 above, an expected fall that grows with speed),
 //! with the test's own generator: the screen is about the baseline's statistics, not the
 //! simulator.
 
-use driveby_process::baseline::{Baselines, alarm_threshold, change_statistic};
+use driveby_process::baseline::{Baselines, change_alarm};
 use driveby_process::damping::{DampingIndicator, IndicatorKind};
 use driveby_process::detector::Outcome;
 use driveby_process::report::{CrossingReport, Quality};
@@ -96,18 +96,18 @@ fn learn(crossings: &[(f64, f64, f64)]) -> ([Vec<f64>; 3], u32) {
     ([s.values, s.speeds_mps, s.expected_falls], s.excluded)
 }
 
-/// The alarm threshold for 20 current crossings and the statistic of each test set.
-fn judge(base: &[Vec<f64>; 3], sets: &[Vec<(f64, f64, f64)>]) -> (f64, Vec<f64>) {
+/// The alarm threshold and the statistic of each test set (of 20) against `base`.
+fn judge(base: &[Vec<f64>; 3], sets: &[Vec<(f64, f64, f64)>]) -> (Vec<f64>, Vec<f64>) {
     let [v, s, f] = base;
-    let threshold = alarm_threshold("demo-15m", [v, s, f], 20, 0.05).expect("threshold");
-    let stats = sets
-        .iter()
+    sets.iter()
         .map(|set| {
             let col = |k: usize| -> Vec<f64> { set.iter().map(|c| [c.0, c.1, c.2][k]).collect() };
-            change_statistic(v, s, &col(0), &col(1), &col(2)).expect("statistic")
+            let (stat, threshold) =
+                change_alarm("demo-15m", [v, s, f], [&col(0), &col(1), &col(2)], 0.05)
+                    .expect("statistic and threshold");
+            (threshold, stat)
         })
-        .collect();
-    (threshold, stats)
+        .unzip()
 }
 
 #[test]
@@ -145,73 +145,94 @@ fn one_gross_outlier_is_screened_out_and_leaves_threshold_and_alarms_unchanged()
     let (t_ref, s_ref) = judge(&reference, &sets);
     let (t_scr, s_scr) = judge(&screened, &sets);
     let (t_raw, s_raw) = judge(&unscreened, &sets);
-    let alarms = |t: f64, s: &[f64]| s.iter().map(|&x| x > t).collect::<Vec<bool>>();
-    eprintln!("threshold: clean {t_ref:.4}, screened {t_scr:.4}, unscreened {t_raw:.4}");
+    let alarms =
+        |t: &[f64], s: &[f64]| s.iter().zip(t).map(|(&x, &t)| x > t).collect::<Vec<bool>>();
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    eprintln!(
+        "mean threshold: clean {:.4}, screened {:.4}, unscreened {:.4}",
+        mean(&t_ref),
+        mean(&t_scr),
+        mean(&t_raw)
+    );
     eprintln!("statistics, clean baseline: {s_ref:.3?}");
     eprintln!("statistics, unscreened:     {s_raw:.3?}");
-    eprintln!("alarms, clean:      {:?}", alarms(t_ref, &s_ref));
-    eprintln!("alarms, unscreened: {:?}", alarms(t_raw, &s_raw));
+    eprintln!("alarms, clean:      {:?}", alarms(&t_ref, &s_ref));
+    eprintln!("alarms, unscreened: {:?}", alarms(&t_raw, &s_raw));
     // Screened: the clean baseline's crossings in the clean baseline's order, so the same
-    // threshold, statistics and alarms (tolerance 1e-12, i.e. floating-point equality).
+    // thresholds, statistics and alarms (tolerance 1e-12, i.e. floating-point equality).
     assert_eq!(screened, reference);
-    assert!((t_scr - t_ref).abs() <= 1e-12 * t_ref.abs());
-    for (a, b) in s_scr.iter().zip(&s_ref) {
+    for (a, b) in t_scr.iter().zip(&t_ref).chain(s_scr.iter().zip(&s_ref)) {
         assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} against {b}");
     }
-    assert_eq!(alarms(t_scr, &s_scr), alarms(t_ref, &s_ref));
+    assert_eq!(alarms(&t_scr, &s_scr), alarms(&t_ref, &s_ref));
     // The clean baseline itself: no alarm on the unchanged sets, every damped set caught.
-    let a_ref = alarms(t_ref, &s_ref);
+    let a_ref = alarms(&t_ref, &s_ref);
     assert!(a_ref[..10].iter().filter(|&&a| a).count() <= 1, "{a_ref:?}");
     assert!(a_ref[10..].iter().all(|&a| a), "{a_ref:?}");
-    // Unscreened: the threshold more than doubles (the outlier sits in the pseudo-current set of
-    // two splits in five), and most damped sets go unflagged (measured: all ten).
-    assert!(t_raw > 2.0 * t_ref, "{t_raw} against {t_ref}");
-    let caught = alarms(t_raw, &s_raw)[10..].iter().filter(|&&a| a).count();
+    // Unscreened: the outlier lands in the split current set of two splits in seven, so the
+    // thresholds rise, and most damped sets go unflagged.
+    assert!(
+        mean(&t_raw) > 1.5 * mean(&t_ref),
+        "{t_raw:?} against {t_ref:?}"
+    );
+    let caught = alarms(&t_raw, &s_raw)[10..].iter().filter(|&&a| a).count();
     assert!(
         caught < 5,
         "{caught} of 10 damped sets caught without the screen"
     );
 }
 
-/// The shipped alarm (`alarm_threshold`, `change_statistic`) on independent trials of a small
-/// baseline (10 crossings, sets of 3: the 120 splits are all enumerated, which keeps the test
-/// within seconds): its false-alarm rate must match the configured 5 % within three binomial
-/// standard deviations for the trials run (0.010 at 4000), and a 2 % -> 3 % rise is caught
-/// more often than not.
-///
-/// It does not hold: measured 6.8 % (and 7.7 % over 600 trials on another seed). The split
-/// null is conditional on the one baseline it splits, so it leaves out that baseline's own
-/// error at the current crossings' speeds, which is large for 10 crossings. Ignored until the
-/// threshold is fixed, so that the suite stays green; run it with `--ignored`.
+/// The shipped alarm (`change_alarm`) on independent trials of a short baseline (10 crossings,
+/// sets of 3: the C(13, 3) = 286 splits of the pool are all enumerated, which keeps the test
+/// within seconds): its false-alarm rate must not exceed the configured 5 % by more than three
+/// binomial standard deviations for the trials run (0.010 at 2000), nor fall below it by more
+/// than the enumeration's granularity allows, and a 2 % -> 3 % rise is caught far more often
+/// than chance (measured 39 % with 10 baseline crossings and sets of 3). The old threshold,
+/// from splits of the baseline alone, gave 6.8 % here (5.3 sigmas over).
 #[test]
-#[ignore = "the split threshold gives 6.8 % false alarms for a 5 % target on a 10-crossing baseline"]
-fn the_shipped_alarm_holds_its_false_alarm_rate_on_independent_trials() {
-    const TRIALS: usize = 4000;
+fn the_shipped_alarm_holds_its_false_alarm_rate_on_a_short_baseline() {
+    const TRIALS: usize = 2000;
     let (n_base, m, far) = (10, 3, 0.05);
     let mut r = Draws(0x0b5e_55ed_0000_0018);
     let cols = |set: &[(f64, f64, f64)]| -> [Vec<f64>; 3] {
         [0, 1, 2].map(|k| set.iter().map(|c| [c.0, c.1, c.2][k]).collect())
     };
     let (mut false_alarms, mut detections) = (0, 0);
-    for _ in 0..TRIALS {
+    for trial in 0..TRIALS {
         let base: Vec<(f64, f64, f64)> = (0..n_base).map(|_| crossing(&mut r, 0.0)).collect();
         let [v, s, f] = cols(&base);
-        let threshold = alarm_threshold("demo-15m", [&v, &s, &f], m, far).expect("threshold");
-        for (rise, count) in [(0.0, &mut false_alarms), (1.0, &mut detections)] {
+        // Detection is only checked to be well above chance: every fourth trial is enough.
+        let rises: &[f64] = if trial % 4 == 0 { &[0.0, 1.0] } else { &[0.0] };
+        for &rise in rises {
+            let count = if rise == 0.0 {
+                &mut false_alarms
+            } else {
+                &mut detections
+            };
             let cur: Vec<(f64, f64, f64)> = (0..m).map(|_| crossing(&mut r, rise)).collect();
             let [cv, cs, cf] = cols(&cur);
-            let stat = change_statistic(&v, &s, &cv, &cs, &cf).expect("statistic");
+            let (stat, threshold) =
+                change_alarm("demo-15m", [&v, &s, &f], [&cv, &cs, &cf], far).expect("alarm");
             *count += usize::from(stat > threshold);
         }
     }
     let seen = false_alarms as f64 / TRIALS as f64;
-    let detected = detections as f64 / TRIALS as f64;
+    let detected = detections as f64 / TRIALS.div_ceil(4) as f64;
     let sigma = (far * (1.0 - far) / TRIALS as f64).sqrt();
     eprintln!(
-        "shipped alarm over {TRIALS} trials: false alarms {seen:.3} (target {far}, 3 sigma \
-         {:.3}), 2 % -> 3 % caught {detected:.3}",
+        "shipped alarm over {TRIALS} trials: false alarms {seen:.4} (target {far}, 3 sigma \
+         {:.4}), 2 % -> 3 % caught {detected:.3}",
         3.0 * sigma
     );
-    assert!((seen - far).abs() <= 3.0 * sigma, "false-alarm rate {seen}");
-    assert!(detected > 0.5, "detection {detected}");
+    // threshold_at_far lets at most floor(0.05 * 286) = 14 of 286 splits lie above the
+    // threshold, so the exact rate is at most 14/286 = 4.9 %; ties and the statistic's
+    // discreteness can only lower it.
+    assert!(seen <= far + 3.0 * sigma, "false-alarm rate {seen}");
+    assert!(
+        seen >= 14.0 / 286.0 - 3.0 * sigma - 0.01,
+        "false-alarm rate {seen}"
+    );
+    // Measured 0.39 (the exact test pays for its calibration: the old threshold alarmed more,
+    // on the unchanged bridge too); 500 trials give it a standard deviation of 0.022.
+    assert!(detected > 0.3, "detection {detected}");
 }

@@ -1,14 +1,14 @@
 //! The processor's alarm as it runs on the trailer, checked on the study's crossings. The
 //! trials in [`super::trials`] read detection at a threshold fixed from hundreds of independent
 //! null trials, which no bridge owner has; the processor instead calibrates its threshold on the
-//! bridge's own baseline (driveby_process::baseline::alarm_threshold). Here each trial gives the
+//! bridge's own crossings (driveby_process::baseline::change_alarm). Here each trial gives the
 //! processor one baseline of distinct crossings and one sliding set, through the processor's own
 //! functions, and counts how often it alarms: on the unchanged bridge (its real false-alarm
 //! rate) and after each change (its real detection rate).
 
 use anyhow::{Context as _, Result};
 use driveby_dsp::roc::Proportion;
-use driveby_process::baseline::{alarm_threshold, change_statistic};
+use driveby_process::baseline::change_alarm;
 use driveby_wire::config::BaselineConfig;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -119,14 +119,14 @@ fn run_design(
             let mut rng = Rng::keyed(seed ^ 0xde91_0ed0, &key);
             let base = distinct(base_pool, &[], nb, &mut rng);
             let [bv, bs, bf] = split(base_pool, &base);
-            let threshold = alarm_threshold(case_id, [&bv, &bs, &bf], m, shipped_far)
-                .context("alarm threshold")?;
             (0..STATES.len())
                 .map(|s| {
                     let taken: &[usize] = if s == 0 { &base } else { &[] };
                     let cur = distinct(&states[s], taken, m, &mut rng);
                     let [cv, cs, cf] = split(&states[s], &cur);
-                    let stat = change_statistic(&bv, &bs, &cv, &cs, &cf).context("statistic")?;
+                    let (stat, threshold) =
+                        change_alarm(case_id, [&bv, &bs, &bf], [&cv, &cs, &cf], shipped_far)
+                            .context("change statistic and alarm threshold")?;
                     Ok(stat > threshold)
                 })
                 .collect()
