@@ -169,6 +169,9 @@ fn main() {
         closing.len()
     );
 
+    // --- 4. the change alarm of one crossing, at the shipped 50 / 20 -----------------------
+    alarm_cost(&cfg);
+
     // --- 2b/3b. live, real rate, through iceoryx2 -----------------------------------------
     let blocks = std::env::var("DRIVEBY_BENCH_LIVE_BLOCKS")
         .ok()
@@ -177,6 +180,43 @@ fn main() {
     let crossing_blocks: Vec<u64> = (1..blocks).step_by(2).collect();
     let route = Route::new(blocks, &crossing_blocks, &sims, &bridge, &trailer);
     live_real_rate(route, &bridges, &trailer, &cfg);
+}
+
+/// The permutation alarm (`baseline::change_alarm`) runs once per compared crossing, over
+/// NULL_DRAWS splits of baseline and sliding set: what one costs at the shipped sizes.
+fn alarm_cost(cfg: &ProcessConfig) {
+    let (n, m) = (cfg.baseline.crossings, cfg.baseline.sliding);
+    // A smooth speed effect with scatter, as the shipped indicator has (exact values do not
+    // matter for the cost).
+    let draw = |i: usize| {
+        let speed = 18.0 + 4.0 * ((i as f64 * 0.618_034) % 1.0);
+        let noise = ((i as f64 * 12.9898).sin() * 43_758.545) % 1.0 * 0.2;
+        (-23.5 + 0.05 * (speed - 20.0).powi(2) + noise, speed, 0.2)
+    };
+    let cols = |r: std::ops::Range<usize>| -> [Vec<f64>; 3] {
+        let set: Vec<(f64, f64, f64)> = r.map(draw).collect();
+        [0, 1, 2].map(|k| set.iter().map(|c| [c.0, c.1, c.2][k]).collect())
+    };
+    let [bv, bs, bf] = cols(0..n);
+    let [cv, cs, cf] = cols(n..n + m);
+    let mut times = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        let out = driveby_process::baseline::change_alarm(
+            "bench",
+            [&bv, &bs, &bf],
+            [&cv, &cs, &cf],
+            cfg.baseline.false_alarm_rate,
+        );
+        times.push(t.elapsed().as_secs_f64());
+        assert!(out.is_some(), "alarm");
+    }
+    let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+    println!(
+        "\n[4] change alarm of one crossing ({n} baseline, {m} current, {} splits): best {:.1} ms of 5",
+        driveby_process::baseline::NULL_DRAWS,
+        best * 1e3
+    );
 }
 
 /// What the publisher sent when: `(stream kind, stream time covered up to, wall time)`.
