@@ -102,7 +102,11 @@ fn demo_alarms_on_every_crossing_after_the_damping_step_and_none_before() {
         if i < 5 {
             assert_eq!(r.warning, None, "crossing {} is a baseline crossing", i + 1);
         } else if i == 5 {
-            assert_eq!(r.warning, Some(false), "crossing 6 alone cannot reach 5 %: {stdout}");
+            assert_eq!(
+                r.warning,
+                Some(false),
+                "crossing 6 alone cannot reach 5 %: {stdout}"
+            );
         } else {
             assert_eq!(r.warning, Some(true), "crossing {}: {stdout}", i + 1);
             let (stat, threshold) = (r.statistic.expect("stat"), r.threshold.expect("threshold"));
