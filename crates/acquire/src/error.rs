@@ -45,14 +45,9 @@ pub enum SourceError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// An MCAP recording could not be parsed at all.
-    #[error("cannot read MCAP recording {path}: {reason}")]
-    Mcap {
-        /// The file.
-        path: PathBuf,
-        /// What went wrong.
-        reason: String,
-    },
+    /// An MCAP recording could not be parsed at all (the reader's error names the file).
+    #[error(transparent)]
+    Mcap(driveby_wire::mcap_read::McapReadError),
     /// The simulator could not build or run a scenario.
     #[error("simulator: {0}")]
     Sim(String),

@@ -146,7 +146,7 @@ fn classify_one(e: &(dyn std::error::Error + 'static)) -> Option<Code> {
             SourceError::NoSocketCan { .. } | SourceError::Interface { .. } => Code::Unavailable,
             SourceError::Read { .. } => Code::IoErr,
             SourceError::File { source, .. } => io_code(source),
-            SourceError::Mcap { .. } => Code::DataErr,
+            SourceError::Mcap(_) => Code::DataErr,
             SourceError::Sim(_) => Code::Config,
         });
     }

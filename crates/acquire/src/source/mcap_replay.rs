@@ -31,10 +31,7 @@ impl McapSource {
                 path: path.to_owned(),
                 source,
             },
-            other => SourceError::Mcap {
-                path: path.to_owned(),
-                reason: other.to_string(),
-            },
+            other => SourceError::Mcap(other),
         })?;
         Ok(Self {
             path: path.to_owned(),
