@@ -15,6 +15,9 @@
 #
 # FUZZ_PREBUILT=1 fuzz/run.sh ... runs the binaries of the last `cargo +nightly fuzz build`
 # without rebuilding (cargo fuzz run rebuilds whenever a source changed).
+# FUZZ_MAX_LEN=N caps an input at N bytes (longer seeds are cut to their first N bytes): the MCAP
+# targets run about 50 times faster on 8 KiB inputs than on whole recordings, which is what makes
+# a million inputs an afternoon's run rather than a night's.
 #
 # One fuzzing process (one core): the machines are 2-core and shared. A malloc or RSS above
 # 2 GiB counts as a crash, so memory bombs are found, not suffered. The last lines printed are
@@ -38,6 +41,7 @@ esac
 mkdir -p "fuzz/corpus/$target" "fuzz/artifacts/$target"
 flags=(-runs="$runs" -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10
     -artifact_prefix="fuzz/artifacts/$target/" -print_final_stats=1)
+if [ -n "${FUZZ_MAX_LEN:-}" ]; then flags+=(-max_len="$FUZZ_MAX_LEN"); fi
 if [ "${FUZZ_PREBUILT:-0}" = 1 ]; then
     # The binary `cargo +nightly fuzz build` made, as it is: no rebuild while the tree changes.
     exec "fuzz/target/x86_64-unknown-linux-gnu/release/$target" "fuzz/corpus/$target" "${seeds[@]}" "${flags[@]}"
