@@ -5,14 +5,15 @@
 //!
 //! The band the peak is searched in comes from the bridge's expected f1 and the trailer's own
 //! resonances (driveby_wire::config::BridgeEntry::analysis_band). A difference-PSD peak on the
-//! band's edge is no maximum inside the band: the crossing is flagged `peak_at_band_edge` and
-//! gets no damping indicator (nor does one whose on-deck spectrum cuts a slope at the edge,
-//! crate::damping::on_deck_peak).
+//! band's edge may be no maximum inside the band: the crossing is flagged `peak_at_band_edge`
+//! and gets no damping indicator (nor does one whose on-deck spectrum cuts a slope at the edge,
+//! crate::damping::on_deck_peak). With a band derived from the trailer's resonances only an edge
+//! that cuts a slope counts; with a hand-set band, any edge bin.
 
 use driveby_dsp::align::{
     SincInterpolator, align_by_distance, distance_from_speed_samples, resample_to_grid,
 };
-use driveby_dsp::indicators::{Band, IndicatorOptions, indicators};
+use driveby_dsp::indicators::{Band, IndicatorOptions, find_peak, indicators};
 use driveby_dsp::psd::{PeriodogramOptions, PsdEngine, Spectrum, WelchOptions};
 use driveby_wire::config::{
     AnalysisConfig, BridgeEntry, PsdMethod, TrailerResonances, VehicleConfig,
@@ -157,12 +158,21 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
         .analysis_band(input.resonances)
         .map_err(|e| ProcessError::Window(e.to_string()))?;
     let band = Band::new(lo, hi)?;
-    let ind = indicators(
+    let mut ind = indicators(
         &diff_psd,
         Some(&rear_psd),
         band,
         &IndicatorOptions::default(),
     )?;
+    // A band derived from f1 and the trailer's known resonances already keeps the vehicle out,
+    // so an edge bin that is a local maximum is the bridge's (at 20 m/s on 15 m, bins 1 Hz
+    // apart, the upper split peak f1 + v/2L often lands on the band's last bin): only a band
+    // that cuts a slope is refused. A hand-set band, or one without the trailer's resonances,
+    // proves nothing about what lies at its edge: any edge bin is refused.
+    let band_keeps_vehicle_out = input.resonances.is_some() && input.bridge.band_hz.is_none();
+    if band_keeps_vehicle_out {
+        ind.peak_at_band_edge = find_peak(&diff_psd, band)?.cuts_slope;
+    }
     report.peak_freq_hz = Some(ind.peak_freq_hz);
     report.peak_psd = Some(ind.peak_psd);
     report.band_power = Some(ind.band_power);
@@ -190,8 +200,8 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
                 })
                 .and_then(|rear_on_deck| damping::on_deck(aligned_diff, rear_on_deck))
                 .and_then(|on_deck| {
-                    let (peak, slope) = damping::on_deck_peak(on_deck, fs_hz, band, &mut engine)?;
-                    if slope {
+                    let peak = damping::on_deck_peak(on_deck, fs_hz, band, &mut engine)?;
+                    if peak.cuts_slope {
                         at_band_edge = true;
                         return Err(edge("the on-deck difference PSD", peak.bin_freq_hz));
                     }

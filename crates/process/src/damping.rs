@@ -127,32 +127,19 @@ pub fn on_deck<'a>(
     Ok(&diff[first..last])
 }
 
-/// The peak of the on-deck difference's PSD (the paper's periodogram) in `band`, and whether
-/// the band cuts a slope there: the highest bin is on the band's edge and its neighbour beyond
-/// the edge is at least as high, so the maximum lies outside. The on-deck record is short (at
-/// 20 m/s 0.75 s: bins 0.98 Hz apart, four in the demo band), so its highest bin is often an
-/// edge bin that is a true maximum; only a slope is refused.
+/// The peak of the on-deck difference's PSD (the paper's periodogram) in `band`; its
+/// `cuts_slope` says whether the band cuts a slope there (driveby_dsp::indicators::Peak). The
+/// on-deck record is short (at 20 m/s 0.75 s: bins 0.98 Hz apart, four in the demo band), so its
+/// highest bin is often an edge bin that is a true maximum; only a slope is refused.
 pub fn on_deck_peak(
     on_deck: &[f64],
     fs_hz: f64,
     band: Band,
     engine: &mut PsdEngine,
-) -> Result<(Peak, bool)> {
+) -> Result<Peak> {
     let paper = PeriodogramOptions::paper();
     let spectrum = engine.periodogram(on_deck, fs_hz, &paper)?;
-    let peak = find_peak(&spectrum, band)?;
-    let bins = band.bins(&spectrum)?;
-    let beyond = if peak.index == bins.start {
-        peak.index.checked_sub(1)
-    } else if peak.index + 1 == bins.end {
-        Some(peak.index + 1)
-    } else {
-        None
-    };
-    let slope = beyond
-        .and_then(|k| spectrum.density.get(k))
-        .is_some_and(|&d| d >= peak.bin_psd);
-    Ok((peak, slope))
+    Ok(find_peak(&spectrum, band)?)
 }
 
 /// What a crossing's on-deck difference ([`on_deck`]) measured.

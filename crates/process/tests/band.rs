@@ -220,3 +220,72 @@ fn a_baseline_made_in_another_band_is_not_restored() {
         "the bridge starts a new baseline"
     );
 }
+
+/// With the band derived from f1 and the trailer's resonances, an edge bin that is a local
+/// maximum is the bridge's peak, not the vehicle's: at 20 m/s on the 15 m span, bins 0.98 Hz
+/// apart, the upper split peak f1 + v/2L = 6.32 Hz often lands on the band's last bin (6.84 Hz).
+/// Such crossings keep their damping indicator; refusing every edge bin (the rule for a hand-set
+/// band) lost, on the paper study's crossings, the base case at 5 % damping and road B and C
+/// at every level. Simulated rough-road crossings, damping 0-5 %: every one whose peak sits on
+/// an edge bin without a higher bin beyond makes an indicator, and there is at least one.
+#[test]
+fn an_edge_bin_maximum_in_the_derived_band_keeps_its_indicator() {
+    use driveby_process::recording::feed_message;
+    use driveby_process::testing::{self, Run};
+    let bridge = demo_bridge();
+    let trailer = TrailerConfig::default();
+    let [lo, hi] = bridge
+        .analysis_band(trailer.resonances.as_ref())
+        .expect("derived band");
+    let (mut edge_maxima, mut crossings) = (0, 0);
+    for (damping_percent, seed) in [(0.0, 1), (2.0, 1), (5.0, 1), (2.0, 2), (5.0, 3), (3.0, 4)] {
+        let run = Run {
+            damping_percent,
+            seed,
+            smooth: false,
+            ..Run::default()
+        };
+        let crossing = testing::simulate(&run);
+        let msgs = testing::streams(&crossing, &run, &bridge, &trailer, testing::T0_NS);
+        let mut p = Processor::new(
+            std::slice::from_ref(&bridge),
+            &trailer,
+            &ProcessConfig::default(),
+        );
+        for m in &msgs {
+            feed_message(m.topic().name, &m.json(), &mut p);
+        }
+        p.finish();
+        for r in p.take_outputs().into_iter().filter_map(|o| match o {
+            Output::Report(r) => Some(*r),
+            _ => None,
+        }) {
+            crossings += 1;
+            let ind = r.indicators.as_ref().expect("indicators");
+            let df = ind.df_hz;
+            let on_edge_bin = ind.peak_bin_freq_hz - lo < df || hi - ind.peak_bin_freq_hz < df;
+            eprintln!(
+                "{damping_percent} % seed {seed}: peak bin {:.3} Hz in [{lo:.3}, {hi:.3}], \
+                 edge bin {on_edge_bin}, flagged {}, damping {:?}, error {:?}",
+                ind.peak_bin_freq_hz,
+                ind.peak_at_band_edge,
+                r.damping.as_ref().map(|d| d.value),
+                r.error
+            );
+            if on_edge_bin && !ind.peak_at_band_edge {
+                edge_maxima += 1;
+                assert!(
+                    r.damping.is_some(),
+                    "an edge-bin maximum lost its indicator: {:?}",
+                    r.error
+                );
+                assert!(!r.quality.flags.contains(&QualityFlag::PeakAtBandEdge));
+            }
+        }
+    }
+    assert_eq!(crossings, 6);
+    assert!(
+        edge_maxima >= 1,
+        "no crossing put its peak on an edge bin: the test shows nothing"
+    );
+}

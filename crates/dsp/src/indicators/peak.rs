@@ -82,6 +82,12 @@ pub struct Peak {
     /// The highest bin is the band's first or last: the band may cut a slope
     /// rather than hold a true maximum.
     pub at_band_edge: bool,
+    /// Stricter: the highest bin is on the band's edge and its neighbour outside
+    /// the band is at least as high, so the band holds no maximum of the
+    /// spectrum (a resonance beyond the edge, or the flank of one). An edge bin
+    /// that is itself a local maximum is not: on a short record a band holds
+    /// only a few bins, and a true peak often falls on an edge one.
+    pub cuts_slope: bool,
 }
 
 /// Finds the highest bin of `spec` inside `band` and refines it.
@@ -109,6 +115,16 @@ pub fn find_peak(spec: &Spectrum, band: Band) -> Result<Peak> {
         }
     }
     let df_hz = spec.df_hz();
+    let beyond = if index == range.start {
+        index.checked_sub(1)
+    } else if index + 1 == range.end {
+        Some(index + 1)
+    } else {
+        None
+    };
+    let cuts_slope = beyond
+        .and_then(|k| spec.density.get(k))
+        .is_some_and(|&d| d >= y0);
     Ok(Peak {
         index,
         bin_freq_hz: spec.freq_hz[index],
@@ -116,6 +132,7 @@ pub fn find_peak(spec: &Spectrum, band: Band) -> Result<Peak> {
         freq_hz: spec.freq_hz[index] + offset * df_hz,
         psd,
         at_band_edge: index == range.start || index + 1 == range.end,
+        cuts_slope,
     })
 }
 

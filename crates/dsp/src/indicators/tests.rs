@@ -137,11 +137,32 @@ fn band_power_and_ratio() {
 }
 
 #[test]
+fn an_edge_bin_that_is_a_maximum_is_on_the_edge_but_cuts_no_slope() {
+    // Bins 1 Hz apart with the resonance at 7 Hz, on the last bin of a 4-7 Hz band: the band
+    // holds the maximum (the bin beyond is lower).
+    let spec = sdof_spectrum(7.0, 0.02, 1.0);
+    let at_max = find_peak(&spec, Band::new(4.0, 7.2).expect("band")).expect("peak");
+    assert_eq!(at_max.bin_freq_hz, 7.0);
+    assert!(at_max.at_band_edge && !at_max.cuts_slope, "{at_max:?}");
+    // The same spectrum in a 3-6 Hz band: its last bin is the flank of the 7 Hz resonance.
+    let flank = find_peak(&spec, Band::new(3.0, 6.2).expect("band")).expect("peak");
+    assert_eq!(flank.bin_freq_hz, 6.0);
+    assert!(flank.at_band_edge && flank.cuts_slope, "{flank:?}");
+    // And the low edge: a 7.5-9 Hz band starts on the falling flank above the resonance.
+    let low = find_peak(&spec, Band::new(7.5, 9.2).expect("band")).expect("peak");
+    assert_eq!(low.bin_freq_hz, 8.0);
+    assert!(low.at_band_edge && low.cuts_slope, "{low:?}");
+    // An interior maximum is neither.
+    let inside = find_peak(&spec, Band::new(5.5, 8.5).expect("band")).expect("peak");
+    assert!(!inside.at_band_edge && !inside.cuts_slope, "{inside:?}");
+}
+
+#[test]
 fn peak_on_band_edge_is_flagged_and_errors_are_typed() {
     let spec = sdof_spectrum(5.0, 0.02, 0.05);
     let band = Band::new(5.5, 7.0).expect("band");
     let peak = find_peak(&spec, band).expect("peak");
-    assert!(peak.at_band_edge);
+    assert!(peak.at_band_edge && peak.cuts_slope);
     assert_eq!(half_power_damping(&spec, &peak, 3.0), None);
     assert!(matches!(
         band_power(&spec, Band::new(5.001, 5.002).expect("band")),
