@@ -9,7 +9,7 @@ use std::io::ErrorKind;
 use driveby_acquire::{RecordError, RecoverError, SourceError};
 use driveby_process::ProcessError;
 use driveby_wire::can::{CodecError, DbcLoadError};
-use driveby_wire::config::ConfigError;
+use driveby_wire::config::{BandError, ConfigError};
 use driveby_wire::ipc_services::IpcError;
 use driveby_wire::mcap_read::McapReadError;
 
@@ -126,7 +126,7 @@ fn classify_one(e: &(dyn std::error::Error + 'static)) -> Option<Code> {
             _ => Code::IoErr,
         });
     }
-    if e.is::<ConfigError>() || e.is::<DbcLoadError>() {
+    if e.is::<ConfigError>() || e.is::<DbcLoadError>() || e.is::<BandError>() {
         return Some(Code::Config);
     }
     if e.is::<CodecError>() {

@@ -207,6 +207,32 @@ fn a_broken_config_is_78_and_a_missing_source_file_66() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn a_bridge_whose_band_holds_the_wheel_hop_is_refused_at_start_with_78() {
+    let dir = scratch("band");
+    let shipped = std::fs::read_to_string(repo().join("firmware-config/bridges.toml"))
+        .expect("shipped bridges.toml");
+    // The shipped bridge with the field report's hand-set 4-9 Hz band: it holds the trailer's
+    // wheel hop (8.85 Hz, trailer.toml [resonances]).
+    let banded = shipped.replacen("[[bridge]]\n", "[[bridge]]\nband_hz = [4.0, 9.0]\n", 1);
+    assert_ne!(banded, shipped, "the band was put in");
+    let bridges = dir.join("bridges.toml");
+    std::fs::write(&bridges, banded).expect("write");
+    let (status, stdout, stderr) = run(driveby()
+        .arg("analyze")
+        .arg(repo().join("replay/d2-v20-A.mcap"))
+        .arg("--bridges")
+        .arg(&bridges)
+        .arg("--trailer")
+        .arg(repo().join("firmware-config/trailer.toml")));
+    assert_eq!(status, Some(78), "{stdout} {stderr}");
+    assert!(
+        stderr.contains("wheel_hop_hz") && stdout.is_empty(),
+        "names the resonance, analyses nothing: {stdout} {stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Runs `args` with standard output piped into `head -c1`; returns driveby's status, what
 /// head printed and driveby's standard error.
 fn into_head(args: &[&str]) -> (Option<i32>, Vec<u8>, String) {

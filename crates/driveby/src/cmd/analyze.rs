@@ -54,6 +54,10 @@ pub fn load_configs(
         Some(p) => TrailerConfig::from_file(p).context("loading the trailer file")?,
         None => TrailerConfig::default(),
     };
+    // A bridge without a usable band with this trailer is refused now, not on each crossing.
+    bridges
+        .check_bands(trailer.resonances.as_ref())
+        .context("the bridges' analysis bands with this trailer")?;
     let config = match config {
         Some(p) => ProcessConfig::from_file(p).context("loading the process settings")?,
         None => ProcessConfig::default(),

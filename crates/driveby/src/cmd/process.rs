@@ -237,6 +237,10 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
         Some(p) => TrailerConfig::from_file(&p).context("loading trailer")?,
         None => TrailerConfig::default(),
     };
+    // A bridge without a usable band with this trailer is refused now, not on each crossing.
+    bridges
+        .check_bands(trailer.resonances.as_ref())
+        .context("the bridges' analysis bands with this trailer")?;
     let ice = match load_or_default(args.iceoryx2.as_ref(), &config.iceoryx2) {
         Some(p) => Iceoryx2Config::from_file(&p).context("loading iceoryx2 services")?,
         None => Iceoryx2Config::default(),
