@@ -50,7 +50,10 @@ GUEST
 
 if hil_native_vcan; then
     echo "==> native vcan"
-    ip link add dev vcan0 type vcan 2>/dev/null || true
+    # Made here only if missing, and then removed again, so a second run starts as the first.
+    if ip link add dev vcan0 type vcan 2>/dev/null; then
+        trap 'ip link delete vcan0 2>/dev/null || true' EXIT
+    fi
     ip link set vcan0 up
     (cd "$share" && sh ./guest.sh) > "$share/guest.log" 2>&1 || true
 else

@@ -162,11 +162,12 @@ fn mcap_recording_replays_to_the_same_outputs() {
 
 #[test]
 fn socketcan_reports_a_missing_can_stack_or_interface_clearly() {
-    let err = SocketCanSource::open("vcan0")
+    // A name no machine has, so the test holds where vcan0 exists too (the native HIL makes it).
+    let err = SocketCanSource::open("driveby-none0")
         .err()
-        .expect("no vcan0 here")
+        .expect("no interface of that name")
         .to_string();
     println!("{err}");
-    assert!(err.contains("vcan0"));
+    assert!(err.contains("driveby-none0"));
     assert!(err.contains("no SocketCAN support") || err.contains("cannot open CAN interface"));
 }
