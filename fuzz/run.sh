@@ -16,7 +16,7 @@
 # FUZZ_PREBUILT=1 fuzz/run.sh ... runs the binaries of the last `cargo +nightly fuzz build`
 # without rebuilding (cargo fuzz run rebuilds whenever a source changed).
 # FUZZ_MAX_LEN=N caps an input at N bytes (longer seeds are cut to their first N bytes): the MCAP
-# targets run about 50 times faster on 8 KiB inputs than on whole recordings, which is what makes
+# targets run about 30 times faster on 8 KiB inputs than on whole recordings, which is what makes
 # a million inputs an afternoon's run rather than a night's.
 #
 # One fuzzing process (one core): the machines are 2-core and shared. A malloc or RSS above
