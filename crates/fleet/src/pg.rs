@@ -17,11 +17,23 @@ pub struct Migration {
 }
 
 /// Every migration, oldest first. Append; never edit a released one.
-pub const MIGRATIONS: &[Migration] = &[Migration {
-    version: 1,
-    name: "0001_crossings",
-    sql: include_str!("../migrations/0001_crossings.sql"),
-}];
+pub const MIGRATIONS: &[Migration] = &[
+    Migration {
+        version: 1,
+        name: "0001_crossings",
+        sql: include_str!("../migrations/0001_crossings.sql"),
+    },
+    Migration {
+        version: 2,
+        name: "0002_fleet_statistic",
+        sql: include_str!("../migrations/0002_fleet_statistic.sql"),
+    },
+    Migration {
+        version: 10,
+        name: "0010_web_accounts",
+        sql: include_str!("../migrations/0010_web_accounts.sql"),
+    },
+];
 
 /// Key of the advisory lock held while migrating.
 const MIGRATION_LOCK: i64 = 0x6472_6976_6562_7931;
