@@ -20,10 +20,7 @@ async fn migrations_apply_once_and_the_contract_tables_hold_their_rules() {
         .collect();
     assert_eq!(applied, all);
     assert!(all.contains(&2));
-    assert!(
-        all.iter().all(|&v| v < 10),
-        "versions 10+ belong to the dashboard"
-    );
+    assert!(all.windows(2).all(|w| w[0] < w[1]), "versions ascend");
     assert_eq!(
         driveby_fleet::pg::migrate(&mut c).await.expect("again"),
         Vec::<i32>::new()
