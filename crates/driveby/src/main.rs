@@ -11,6 +11,7 @@ mod stdout;
 mod bridge_args;
 mod cmd;
 mod crossing_csv;
+#[cfg(feature = "plots")]
 mod plot_style;
 
 use std::process::ExitCode;

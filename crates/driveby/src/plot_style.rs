@@ -6,7 +6,7 @@
 pub use driveby_study::plot_style::ensure_font;
 
 /// Registers the bundled font once per process.
-#[cfg(not(feature = "studies"))]
+#[cfg(all(feature = "plots", not(feature = "studies")))]
 pub fn ensure_font() -> anyhow::Result<()> {
     use plotters::style::{FontStyle, register_font};
     use std::sync::OnceLock;

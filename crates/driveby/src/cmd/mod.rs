@@ -11,6 +11,8 @@ pub mod process;
 pub mod recover;
 pub mod replay;
 pub mod report;
+#[cfg(feature = "plots")]
+pub mod report_plots;
 pub mod sim_out;
 pub mod simulate;
 pub mod status;
