@@ -67,7 +67,7 @@ one() {
     local start
     start=$(date +%s%N)
     "$driveby" acquire --config "$work/acquire.toml" --bridges "$fw/bridges.toml" \
-        --realtime --no-ipc --record "$dir/rec" --log json >"$dir/log.jsonl" 2>"$dir/err" &
+        --realtime --no-ipc --record "$dir/rec" --log-format json >"$dir/out" 2>"$dir/log.jsonl" &
     local pid=$!
     sleep "$after"
     local kill_ns

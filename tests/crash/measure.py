@@ -33,7 +33,7 @@ def health_lines(log):
                 v = json.loads(line)
             except json.JSONDecodeError:
                 continue  # the line the kill cut
-            fields = v.get("fields", {})
+            fields = v.get("fields", v)
             if fields.get("message") == "recorder health" and "t_ns" in fields:
                 last = (wall_ns(v["timestamp"]), fields)
                 first = first or last

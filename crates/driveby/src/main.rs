@@ -11,6 +11,8 @@ mod stdout;
 mod bridge_args;
 mod cmd;
 mod crossing_csv;
+mod logging;
+mod process_files;
 #[cfg(feature = "plots")]
 mod plot_style;
 

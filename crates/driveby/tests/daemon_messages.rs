@@ -11,7 +11,7 @@
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
@@ -114,7 +114,7 @@ fn acquire(ice_file: &Path) -> Command {
         "--source",
         "sim:default",
         "--realtime",
-        "--log",
+        "--log-format",
         "json",
     ])
     .arg("--iceoryx2")
@@ -128,18 +128,17 @@ fn a_second_acquisition_daemon_says_one_is_already_running() {
     let (dir, ice, prefix) = world("second");
     let ice_file = dir.join("iceoryx2.toml");
     let mut first = acquire(&ice_file)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .expect("first daemon starts");
-    let out: ChildStdout = first.stdout.take().expect("stdout");
-    let log = lines(out);
+    let log = lines(first.stderr.take().expect("stderr"));
     // It publishes once it logs "acquiring" (its services exist from then on).
     wait_for(
         &log,
         "the first daemon acquiring",
         Duration::from_secs(60),
-        |v| v["fields"]["message"] == "acquiring",
+        |v| v["message"] == "acquiring",
     );
     let second = acquire(&ice_file).output().expect("second daemon runs");
     let stderr = String::from_utf8_lossy(&second.stderr);

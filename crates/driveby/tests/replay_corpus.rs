@@ -486,22 +486,20 @@ fn replay_live(files: &[&Recording]) -> Vec<Value> {
     let replay = Command::new(env!("CARGO_BIN_EXE_driveby"))
         .arg("replay")
         .args(files.iter().map(|r| root().join("replay").join(&r.file)))
-        .args(["--to", "ipc", "--log", "json"])
+        .args(["--to", "ipc", "--log-format", "json"])
         .arg("--config")
         .arg(dir.join("acquire.toml"))
         .env("RUST_LOG", "info")
         .output()
         .expect("run driveby replay");
-    let log = String::from_utf8_lossy(&replay.stdout);
+    let log = String::from_utf8_lossy(&replay.stderr);
     assert!(replay.status.success(), "driveby replay failed:\n{log}");
     let finished: Value = log
         .lines()
         .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-        .find(|v| v["fields"]["message"] == "replay finished" || v["message"] == "replay finished")
+        .find(|v| v["message"] == "replay finished")
         .unwrap_or_else(|| panic!("no 'replay finished' line:\n{log}"));
-    let overruns = finished["fields"]["ipc_overruns"]
-        .as_u64()
-        .or(finished["ipc_overruns"].as_u64());
+    let overruns = finished["ipc_overruns"].as_u64();
     assert_eq!(overruns, Some(0), "the processor fell behind:\n{log}");
 
     let want: usize = files.iter().map(|r| r.expect.crossings).sum();

@@ -115,10 +115,10 @@ fn start_acquire(dir: &Path, route: &Path) -> Daemon {
         .arg(dir.join("acquire.toml"))
         .arg("--source")
         .arg(format!("sim:{}", route.display()))
-        .args(["--realtime", "--log", "json"])
+        .args(["--realtime", "--log-format", "json"])
         .env("RUST_LOG", "info")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .expect("start driveby acquire");
     wait_for_line(

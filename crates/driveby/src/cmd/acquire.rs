@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use driveby_acquire::core::speed::SpeedPriority;
 use driveby_acquire::core::{AcquireCore, CoreConfig};
 use driveby_acquire::daemon::{RunOptions, Sinks, run as run_loop};
@@ -27,6 +27,7 @@ use driveby_wire::config::{
 };
 
 use crate::exit_code::{Code, Failure};
+use crate::logging::LogArgs;
 
 #[derive(Args, Debug)]
 pub struct AcquireArgs {
@@ -56,55 +57,8 @@ pub struct AcquireArgs {
     /// Do not publish over iceoryx2.
     #[arg(long)]
     pub no_ipc: bool,
-    /// Log format: auto (journald under systemd, text on a terminal, else JSON), text, json,
-    /// journald (falls back to JSON on stdout without a journald socket).
-    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
-    pub log: LogFormat,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LogFormat {
-    Auto,
-    Text,
-    Json,
-    Journald,
-}
-
-/// Installs the tracing subscriber; `RUST_LOG` filters (default `info`).
-pub fn init_logging(format: LogFormat) {
-    use std::io::IsTerminal;
-    use tracing_subscriber::layer::SubscriberExt;
-    use tracing_subscriber::util::SubscriberInitExt;
-    use tracing_subscriber::{EnvFilter, fmt};
-
-    let filter = || EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    let format = match format {
-        LogFormat::Auto if std::env::var_os("JOURNAL_STREAM").is_some() => LogFormat::Journald,
-        LogFormat::Auto if std::io::stderr().is_terminal() => LogFormat::Text,
-        LogFormat::Auto => LogFormat::Json,
-        f => f,
-    };
-    let registry = tracing_subscriber::registry().with(filter());
-    let result = match format {
-        LogFormat::Journald => match tracing_journald::layer() {
-            Ok(layer) => registry.with(layer).try_init(),
-            Err(e) => {
-                let r = registry
-                    .with(fmt::layer().json().with_writer(std::io::stdout))
-                    .try_init();
-                tracing::warn!(error = %e, "no journald socket; logging JSON to stdout");
-                r
-            }
-        },
-        LogFormat::Json => registry
-            .with(fmt::layer().json().with_writer(std::io::stdout))
-            .try_init(),
-        _ => registry
-            .with(fmt::layer().with_writer(std::io::stderr))
-            .try_init(),
-    };
-    // A subscriber already installed (tests) is fine.
-    drop(result);
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 /// Everything the daemon needs, from acquire.toml or built-in defaults.
@@ -193,7 +147,7 @@ fn open_source(loaded: &Loaded) -> Result<(Box<dyn FrameSource>, bool)> {
 }
 
 pub fn run(args: &AcquireArgs) -> Result<()> {
-    init_logging(args.log);
+    args.log.init();
     let mut loaded = load(args.config.as_deref(), args.bridges.as_deref())?;
     if let Some(p) = &args.iceoryx2 {
         loaded.iceoryx2 = Iceoryx2Config::from_file(p)?;

@@ -10,25 +10,26 @@ use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file;
 use driveby_process::report::CrossingReport;
 use driveby_process::store::Store;
-use driveby_wire::config::{BridgesConfig, ProcessConfig, TrailerConfig};
 
 use crate::cmd::input_check;
 use crate::exit_code::Code;
+use crate::process_files::ProcessFiles;
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
     /// MCAP recordings in the wire::topics format, analysed as one stream in this order.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
-    /// bridges.toml; the built-in demo bridge when absent.
-    #[arg(long)]
-    pub bridges: Option<PathBuf>,
-    /// trailer.toml; the built-in trailer when absent.
-    #[arg(long)]
-    pub trailer: Option<PathBuf>,
-    /// process.toml (analysis settings); built-in defaults when absent.
+    /// process.toml, as `driveby process` reads it: its settings, and the bridges and trailer
+    /// files it names, relative to its folder [default: the built-in ones].
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replaces the bridges file process.toml names.
+    #[arg(long)]
+    pub bridges: Option<PathBuf>,
+    /// Replaces the trailer file process.toml names.
+    #[arg(long)]
+    pub trailer: Option<PathBuf>,
     /// One JSON object per crossing on stdout.
     #[arg(long)]
     pub json: bool,
@@ -38,31 +39,6 @@ pub struct AnalyzeArgs {
     /// Also store the reports (and baselines) in this results database.
     #[arg(long)]
     pub db: Option<PathBuf>,
-}
-
-/// Loads bridges, trailer and process settings from the given files or the built-ins.
-pub fn load_configs(
-    bridges: Option<&PathBuf>,
-    trailer: Option<&PathBuf>,
-    config: Option<&PathBuf>,
-) -> Result<(BridgesConfig, TrailerConfig, ProcessConfig)> {
-    let bridges = match bridges {
-        Some(p) => BridgesConfig::from_file(p).context("loading the bridges file")?,
-        None => BridgesConfig::default(),
-    };
-    let trailer = match trailer {
-        Some(p) => TrailerConfig::from_file(p).context("loading the trailer file")?,
-        None => TrailerConfig::default(),
-    };
-    // A bridge without a usable band with this trailer is refused now, not on each crossing.
-    bridges
-        .check_bands(trailer.resonances.as_ref())
-        .context("the bridges' analysis bands with this trailer")?;
-    let config = match config {
-        Some(p) => ProcessConfig::from_file(p).context("loading the process settings")?,
-        None => ProcessConfig::default(),
-    };
-    Ok((bridges, trailer, config))
 }
 
 /// The JSON line of one report: the report plus the file it came from and the truth damping.
@@ -83,11 +59,10 @@ pub fn report_json(report: &CrossingReport, file: &str, with_psd: bool) -> serde
 }
 
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
-    let (bridges, trailer, config) = load_configs(
-        args.bridges.as_ref(),
-        args.trailer.as_ref(),
-        args.config.as_ref(),
-    )?;
+    let files = ProcessFiles::open(args.config.as_deref())?;
+    let (bridges, trailer) =
+        files.vehicle_and_bridges(args.bridges.as_deref(), args.trailer.as_deref())?;
+    let config = files.config;
     // Every file first, so a wrong one is named before anything is analysed.
     for path in &args.files {
         input_check::has_analysed_topics(path)?;

@@ -11,8 +11,8 @@ use clap::{Args, Subcommand};
 use driveby_fleet::config::FleetConfig;
 use driveby_fleet::ingest::IngestStats;
 
-use crate::cmd::process::{LogFormat, init_logging};
 use crate::cmd::uplink::{fleet_error, stop_on_signal};
+use crate::logging::LogArgs;
 
 #[derive(Args, Debug)]
 pub struct FleetArgs {
@@ -36,8 +36,8 @@ pub struct IngestArgs {
     /// Workers in this process (more processes may share the same consumer).
     #[arg(long, default_value_t = 1)]
     pub workers: usize,
-    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
-    pub log_format: LogFormat,
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 #[derive(Args, Debug)]
@@ -53,7 +53,7 @@ pub struct StatusArgs {
 pub fn run(args: &FleetArgs) -> Result<()> {
     match &args.command {
         FleetCommand::Ingest(a) => {
-            init_logging(a.log_format);
+            a.log.init();
             let cfg = FleetConfig::load(&a.config).map_err(fleet_error)?;
             let stop = stop_on_signal()?;
             let stats = Arc::new(IngestStats::default());

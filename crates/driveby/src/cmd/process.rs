@@ -4,26 +4,18 @@
 //! that it is alive (sd_notify READY and WATCHDOG); SIGTERM ends it cleanly, reporting
 //! crossings in flight as ended.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use driveby_process::live::{self, LiveExit, LiveHooks, LiveStats, ReportPublisher};
 use driveby_process::processor::{Output, Processor};
 use driveby_process::report::CrossingReport;
 use driveby_process::store::{Store, StoreWriter};
-use driveby_wire::config::{BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig};
 
-/// Log output.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LogFormat {
-    /// Journald under systemd (JSON when there is no journald socket), text on a terminal.
-    Auto,
-    Text,
-    Json,
-    Journald,
-}
+use crate::logging::LogArgs;
+use crate::process_files::ProcessFiles;
 
 #[derive(Args, Debug)]
 pub struct ProcessArgs {
@@ -42,54 +34,8 @@ pub struct ProcessArgs {
     /// Overrides the results database of the config.
     #[arg(long)]
     pub db: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
-    pub log_format: LogFormat,
-}
-
-/// Installs the tracing subscriber; journald falls back to JSON without a journald socket.
-pub fn init_logging(format: LogFormat) {
-    use tracing_subscriber::prelude::*;
-    let filter = || {
-        tracing_subscriber::EnvFilter::try_from_default_env()
-            .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"))
-    };
-    let under_systemd = std::env::var_os("INVOCATION_ID").is_some();
-    let format = match format {
-        LogFormat::Auto if under_systemd => LogFormat::Journald,
-        LogFormat::Auto => LogFormat::Text,
-        f => f,
-    };
-    let json = || {
-        tracing_subscriber::fmt::layer()
-            .json()
-            .flatten_event(true)
-            .with_writer(std::io::stderr)
-    };
-    let result = match format {
-        LogFormat::Journald => match tracing_journald::layer() {
-            Ok(layer) => tracing_subscriber::registry()
-                .with(filter())
-                .with(layer)
-                .try_init(),
-            Err(e) => {
-                let r = tracing_subscriber::registry()
-                    .with(filter())
-                    .with(json())
-                    .try_init();
-                tracing::warn!(error = %e, "no journald socket; logging JSON to stderr");
-                r
-            }
-        },
-        LogFormat::Json => tracing_subscriber::registry()
-            .with(filter())
-            .with(json())
-            .try_init(),
-        _ => tracing_subscriber::registry()
-            .with(filter())
-            .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
-            .try_init(),
-    };
-    let _ = result;
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 /// Logs one crossing as one structured event.
@@ -211,45 +157,15 @@ impl LiveHooks for Hooks<'_> {
     }
 }
 
-fn resolve(base: &Path, over: Option<&PathBuf>, named: &str) -> PathBuf {
-    over.cloned()
-        .unwrap_or_else(|| ProcessConfig::resolve(base, named))
-}
-
 pub fn run(args: &ProcessArgs) -> Result<()> {
-    init_logging(args.log_format);
-    let (config, base) = match &args.config {
-        Some(p) => (
-            ProcessConfig::from_file(p).context("loading process.toml")?,
-            p.parent().map(Path::to_path_buf).unwrap_or_default(),
-        ),
-        None => (ProcessConfig::default(), PathBuf::from(".")),
-    };
-    let load_or_default = |over: Option<&PathBuf>, named: &str| -> Option<PathBuf> {
-        let p = resolve(&base, over, named);
-        (over.is_some() || args.config.is_some()).then_some(p)
-    };
-    let bridges = match load_or_default(args.bridges.as_ref(), &config.bridges) {
-        Some(p) => BridgesConfig::from_file(&p).context("loading bridges")?,
-        None => BridgesConfig::default(),
-    };
-    let trailer = match load_or_default(args.trailer.as_ref(), &config.trailer) {
-        Some(p) => TrailerConfig::from_file(&p).context("loading trailer")?,
-        None => TrailerConfig::default(),
-    };
-    // A bridge without a usable band with this trailer is refused now, not on each crossing.
-    bridges
-        .check_bands(trailer.resonances.as_ref())
-        .context("the bridges' analysis bands with this trailer")?;
-    let ice = match load_or_default(args.iceoryx2.as_ref(), &config.iceoryx2) {
-        Some(p) => Iceoryx2Config::from_file(&p).context("loading iceoryx2 services")?,
-        None => Iceoryx2Config::default(),
-    };
-    let db = args
-        .db
-        .clone()
-        .unwrap_or_else(|| ProcessConfig::resolve(&base, &config.store.path));
-    let mut processor = Processor::new(&bridges.bridges, &trailer, &config);
+    args.log.init();
+    let files = ProcessFiles::open(args.config.as_deref())?;
+    let (bridges, trailer) =
+        files.vehicle_and_bridges(args.bridges.as_deref(), args.trailer.as_deref())?;
+    let ice = files.iceoryx2(args.iceoryx2.as_deref())?;
+    let db = files.db(args.db.as_deref());
+    let config = &files.config;
+    let mut processor = Processor::new(&bridges.bridges, &trailer, config);
     // Stored baselines go on; stored crossings, replayed again, change no baseline.
     let stored = Store::open(&db)
         .and_then(|s| s.resume(&mut processor))

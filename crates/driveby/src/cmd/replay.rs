@@ -18,8 +18,9 @@ use driveby_acquire::ipc::IpcPublisher;
 use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_acquire::source::{FrameSource, SourceEvent};
 
-use crate::cmd::acquire::{LogFormat, init_logging, load, open_ipc};
+use crate::cmd::acquire::{load, open_ipc};
 use crate::exit_code::Code;
+use crate::logging::LogArgs;
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
@@ -39,9 +40,8 @@ pub struct ReplayArgs {
     /// ended, s (more than the processor's detector.max_gap_s keeps crossings apart).
     #[arg(long, default_value_t = 5.0)]
     pub gap_s: f64,
-    /// Log format (as for `driveby acquire`).
-    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
-    pub log: LogFormat,
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 /// Replay targets; more (a CAN interface, a candump log) can join later.
@@ -130,7 +130,7 @@ impl FrameSource for Shifted {
 }
 
 pub fn run(args: &ReplayArgs) -> Result<()> {
-    init_logging(args.log);
+    args.log.init();
     if !(args.gap_s.is_finite() && args.gap_s >= 0.0) {
         fail!(
             Code::Usage,

@@ -10,7 +10,7 @@ mod gather;
 mod render;
 mod snapshot;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -18,10 +18,11 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 use driveby_wire::can::TypedCodec;
-use driveby_wire::config::{AcquireConfig, Iceoryx2Config, ProcessConfig};
+use driveby_wire::config::{AcquireConfig, Iceoryx2Config};
 use serde::Serialize;
 
 use crate::exit_code::Code;
+use crate::process_files::ProcessFiles;
 use check::{Limits, Problem};
 use gather::{ProcessorRef, Watch};
 use snapshot::Snapshot;
@@ -76,18 +77,11 @@ fn resolve(args: &StatusArgs) -> Result<(Iceoryx2Config, TypedCodec, f64, Proces
         Some(p) => Some(AcquireConfig::from_file(p)?),
         None => None,
     };
-    let (process, base) = match &args.process_config {
-        Some(p) => (
-            ProcessConfig::from_file(p).context("loading process.toml")?,
-            p.parent().map(Path::to_path_buf).unwrap_or_default(),
-        ),
-        None => (ProcessConfig::default(), PathBuf::from(".")),
-    };
-    let ice_file = match (&args.iceoryx2, &acquire, &args.process_config) {
-        (Some(p), _, _) => Some(p.clone()),
-        (None, Some(a), _) => Some(a.iceoryx2.clone()),
-        (None, None, Some(_)) => Some(ProcessConfig::resolve(&base, &process.iceoryx2)),
-        (None, None, None) => None,
+    let process = ProcessFiles::open(args.process_config.as_deref())?;
+    let ice_file = match (&args.iceoryx2, &acquire) {
+        (Some(p), _) => Some(p.clone()),
+        (None, Some(a)) => Some(a.iceoryx2.clone()),
+        (None, None) => process.iceoryx2_path(None),
     };
     let ice = match ice_file {
         Some(p) => Iceoryx2Config::from_file(&p)?,
@@ -102,16 +96,13 @@ fn resolve(args: &StatusArgs) -> Result<(Iceoryx2Config, TypedCodec, f64, Proces
         .map_or_else(AcquireConfig::default, Clone::clone)
         .health
         .node_silent_after_s;
-    let db = args
-        .db
-        .clone()
-        .unwrap_or_else(|| ProcessConfig::resolve(&base, &process.store.path));
+    let db = process.db(args.db.as_deref());
     Ok((
         ice,
         codec,
         silent_after_s,
         ProcessorRef {
-            node_name: process.service.node_name,
+            node_name: process.config.service.node_name,
             db,
         },
     ))

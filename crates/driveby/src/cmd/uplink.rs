@@ -8,16 +8,16 @@ use clap::Args;
 use driveby_fleet::FleetError;
 use driveby_fleet::config::UplinkConfig;
 
-use crate::cmd::process::{LogFormat, init_logging};
 use crate::exit_code::{Code, Failure};
+use crate::logging::LogArgs;
 
 #[derive(Args, Debug)]
 pub struct UplinkArgs {
     /// uplink.toml: fleet, trailer, results store, state file, servers, TLS, credentials.
     #[arg(long)]
     pub config: PathBuf,
-    #[arg(long, value_enum, default_value_t = LogFormat::Auto)]
-    pub log_format: LogFormat,
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 /// A fleet error as the command's error, with the exit status its kind calls for.
@@ -68,7 +68,7 @@ pub fn stop_on_signal() -> Result<driveby_fleet::watch::Receiver<bool>> {
 }
 
 pub fn run(args: &UplinkArgs) -> Result<()> {
-    init_logging(args.log_format);
+    args.log.init();
     let cfg = UplinkConfig::load(&args.config).map_err(fleet_error)?;
     tracing::info!(fleet = %cfg.fleet, trailer = %cfg.trailer, store = %cfg.store.display(),
         servers = ?cfg.nats.servers, tls = cfg.nats.tls, "uplink starting");
