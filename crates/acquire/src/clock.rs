@@ -88,6 +88,9 @@ pub struct Observation {
 #[derive(Debug, Clone)]
 struct State {
     next_seq: u64,
+    /// Added to a frame's counter to put it on the unwrapped scale modulo 2^16: zero until the
+    /// node resets, then what keeps the unwrapped counter monotonic across the reset.
+    counter_offset: u16,
     ref_seq: u64,
     ref_t_ns: u64,
     /// Envelope line `t - ref_t = a + b * (seq_last - ref_seq)`, ns.
@@ -121,9 +124,10 @@ impl NodeClock {
         }
     }
 
-    fn start(&self, seq: u64, n: usize, t_ns: u64) -> State {
+    fn start(&self, seq: u64, counter: u16, n: usize, t_ns: u64) -> State {
         State {
             next_seq: seq + n as u64,
+            counter_offset: (seq as u16).wrapping_sub(counter),
             ref_seq: seq,
             ref_t_ns: t_ns,
             a: -self.period_ns * (n as f64 - 1.0),
@@ -139,14 +143,18 @@ impl NodeClock {
     pub fn observe(&mut self, counter: u16, n: usize, t_ns: u64) -> Observation {
         let n = n.max(1);
         let Some(st) = &self.state else {
-            self.state = Some(self.start(u64::from(counter), n, t_ns));
+            self.state = Some(self.start(u64::from(counter), counter, n, t_ns));
             return Observation {
                 seq: u64::from(counter),
                 discontinuity: None,
             };
         };
         let expected = st.next_seq;
-        let delta = i64::from(counter.wrapping_sub(expected as u16));
+        let delta = i64::from(
+            counter
+                .wrapping_add(st.counter_offset)
+                .wrapping_sub(expected as u16),
+        );
         // Where the host clock says this frame's first sample should be.
         let y = t_ns as f64 - st.ref_t_ns as f64;
         let x_last = (y - st.a) / st.b;
@@ -162,7 +170,7 @@ impl NodeClock {
             s => {
                 let missing = by_time.round().max(0.0) as u64;
                 let seq = expected + missing;
-                self.state = Some(self.start(seq, n, t_ns));
+                self.state = Some(self.start(seq, counter, n, t_ns));
                 return Observation {
                     seq,
                     discontinuity: Some(Discontinuity::Backwards {
