@@ -240,3 +240,44 @@ fn a_node_reset_reports_its_estimated_loss() {
     }
     assert!(worst < 50e3, "after the reset: {worst} ns");
 }
+
+#[test]
+fn a_change_of_drift_is_tracked_within_the_fitting_window() {
+    // The node's oscillator warms up: -100 ppm for 60 s, then +100 ppm. The fit looks at the
+    // last 32 blocks (about 3 s), so 3 s after the change the old slope is forgotten; a fit over
+    // the whole history would lag by far more than 50 us.
+    let cfg = ClockConfig::default();
+    let mut clock = NodeClock::new(cfg);
+    let mut rng = Rng(17);
+    let (slow_ns, fast_ns) = (1e6 / (1.0 - 100e-6), 1e6 / (1.0 + 100e-6));
+    let change_k = 60_000u64;
+    let sample_t = |k: u64| {
+        if k < change_k {
+            T0_NS + k as f64 * slow_ns
+        } else {
+            T0_NS + change_k as f64 * slow_ns + (k - change_k) as f64 * fast_ns
+        }
+    };
+    let mut worst: f64 = 0.0;
+    for i in 0..30_000u64 {
+        let t = sample_t(3 * i + 2) + cfg.latency_ns as f64 + rng.next_f64() * 300e3;
+        let obs = clock.observe((3 * i) as u16, 3, t as u64);
+        assert_eq!(obs.discontinuity, None);
+        if 3 * i >= change_k + 4_000 {
+            for j in 0..3 {
+                let got = clock.sample_t_ns(3 * i + j).expect("time") as f64;
+                worst = worst.max((got - sample_t(3 * i + j)).abs());
+            }
+        }
+    }
+    println!(
+        "drift change -100 -> +100 ppm: max error {:.1} us",
+        worst / 1e3
+    );
+    assert!(worst < 50e3, "{worst} ns");
+    assert!(
+        (clock.rate_hz() - 1000.1).abs() < 1e-2,
+        "{}",
+        clock.rate_hz()
+    );
+}
