@@ -123,3 +123,29 @@ fn band_membership_includes_both_edges() {
     assert!(band.contains(4.0) && band.contains(6.0) && band.contains(8.0));
     assert!(!band.contains(3.999) && !band.contains(8.001) && !band.contains(f64::NAN));
 }
+
+#[test]
+fn a_band_starting_on_a_bin_includes_that_bin() {
+    // Bins every 0.25 Hz: [1, 2] Hz holds bins 4 to 8, both edge bins included.
+    let spec = spectrum(0.25, 40, |f| 1.0 + f);
+    let band = Band::new(1.0, 2.0).expect("band");
+    assert_eq!(band.bins(&spec).expect("bins"), 4..9);
+    // Power by the rectangle rule: (2 + 2.25 + 2.5 + 2.75 + 3) * 0.25.
+    let power = band_power(&spec, band).expect("power");
+    assert!((power - 12.5 * 0.25).abs() < 1e-12, "{power}");
+}
+
+#[test]
+fn a_flat_top_is_its_own_vertex() {
+    // A band that starts inside a plateau: the highest bin and both neighbours are equal, no
+    // parabola has a vertex there, and the bin itself is the answer (never NaN).
+    let density = vec![1.0, 2.0, 2.0, 2.0, 1.0, 0.5];
+    let spec = Spectrum {
+        freq_hz: (0..density.len()).map(|k| k as f64).collect(),
+        density,
+        resolution_hz: 1.0,
+    };
+    let peak = find_peak(&spec, Band::new(2.0, 5.0).expect("band")).expect("peak");
+    assert_eq!(peak.index, 2);
+    assert_eq!((peak.freq_hz, peak.psd), (2.0, 2.0));
+}
