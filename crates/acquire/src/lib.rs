@@ -46,4 +46,4 @@ pub mod source;
 mod utc;
 
 pub use error::{AcquireError, IpcError, RecordError, RecoverError, SourceError};
-pub use utc::utc_stamp;
+pub use utc::{utc_rfc3339_ms, utc_stamp};

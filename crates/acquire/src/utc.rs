@@ -1,4 +1,5 @@
-//! UTC wall-clock stamps for file names and metadata, without a calendar dependency.
+//! UTC wall-clock stamps for file names, metadata and printed tables, without a calendar
+//! dependency.
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -9,6 +10,21 @@ pub fn utc_stamp(t: SystemTime) -> String {
     let (y, m, d) = civil_from_days(days as i64);
     format!(
         "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// RFC 3339 UTC with milliseconds, `2026-12-15T18:35:03.758Z`, of `unix_ns` nanoseconds since
+/// the Unix epoch (truncated to the millisecond, as a clock reads).
+pub fn utc_rfc3339_ms(unix_ns: u64) -> String {
+    let secs = unix_ns / 1_000_000_000;
+    let ms = unix_ns % 1_000_000_000 / 1_000_000;
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, d) = civil_from_days(days as i64);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{ms:03}Z",
         rem / 3600,
         rem % 3600 / 60,
         rem % 60
@@ -41,5 +57,23 @@ mod tests {
         assert_eq!(utc_stamp(t), "20000229T010101Z");
         let t = UNIX_EPOCH + Duration::from_secs(1_735_689_599);
         assert_eq!(utc_stamp(t), "20241231T235959Z");
+    }
+
+    /// Against Python's `datetime.fromtimestamp(s, timezone.utc)` with the milliseconds cut.
+    #[test]
+    fn rfc3339_with_milliseconds() {
+        assert_eq!(utc_rfc3339_ms(0), "1970-01-01T00:00:00.000Z");
+        assert_eq!(
+            utc_rfc3339_ms(1_797_359_703_758_342_512),
+            "2026-12-15T18:35:03.758Z"
+        );
+        assert_eq!(
+            utc_rfc3339_ms(951_786_061_999_999_999),
+            "2000-02-29T01:01:01.999Z"
+        );
+        assert_eq!(
+            utc_rfc3339_ms(1_735_689_599_001_000_000),
+            "2024-12-31T23:59:59.001Z"
+        );
     }
 }

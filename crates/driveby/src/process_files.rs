@@ -40,6 +40,14 @@ impl ProcessFiles {
         }
     }
 
+    /// The bridges alone (no check against a trailer).
+    pub fn bridges(&self, flag: Option<&Path>) -> Result<BridgesConfig> {
+        Ok(match self.named(flag, &self.config.bridges) {
+            Some(p) => BridgesConfig::from_file(&p).context("loading bridges")?,
+            None => BridgesConfig::default(),
+        })
+    }
+
     /// The bridges and the trailer; a bridge without a usable analysis band with this
     /// trailer is refused here, before any crossing.
     pub fn vehicle_and_bridges(
@@ -47,10 +55,7 @@ impl ProcessFiles {
         bridges: Option<&Path>,
         trailer: Option<&Path>,
     ) -> Result<(BridgesConfig, TrailerConfig)> {
-        let bridges = match self.named(bridges, &self.config.bridges) {
-            Some(p) => BridgesConfig::from_file(&p).context("loading bridges")?,
-            None => BridgesConfig::default(),
-        };
+        let bridges = self.bridges(bridges)?;
         let trailer = match self.named(trailer, &self.config.trailer) {
             Some(p) => TrailerConfig::from_file(&p).context("loading trailer")?,
             None => TrailerConfig::default(),

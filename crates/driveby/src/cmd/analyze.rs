@@ -1,11 +1,13 @@
 //! `driveby analyze FILE.mcap...`: the processor's analysis on recordings, no daemon needed.
 //! The files form one stream (in the order given), fed through the same `Processor` the live
-//! `driveby process` uses; each crossing is printed as one JSON object (`--json`) or a table row.
+//! `driveby process` uses; each crossing is printed as one JSON object (`--json`, times in
+//! nanoseconds since the Unix epoch) or a table row (entry time in UTC).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use driveby_acquire::utc_rfc3339_ms;
 use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file;
 use driveby_process::report::CrossingReport;
@@ -77,9 +79,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let mut count = 0usize;
     if !args.json {
         outln!(
-            "{:<12} {:>16} {:>6} {:<10} {:>8} {:>9} {:>11} {:>11} {:>8}  flags",
+            "{:<12} {:<24} {:>6} {:<10} {:>8} {:>9} {:>11} {:>11} {:>8}  flags",
             "bridge",
-            "t_enter_ns",
+            "entered (UTC)",
             "ok",
             "outcome",
             "v m/s",
@@ -111,9 +113,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                 let opt =
                     |x: Option<f64>, p: usize| x.map_or("-".to_owned(), |v| format!("{v:.p$e}"));
                 emit(format!(
-                    "{:<12} {:>16} {:>6} {:<10} {:>8.2} {:>9} {:>11} {:>11} {:>8}  {:?}",
+                    "{:<12} {:<24} {:>6} {:<10} {:>8.2} {:>9} {:>11} {:>11} {:>8}  {:?}",
                     r.bridge_id,
-                    r.t_enter_ns,
+                    utc_rfc3339_ms(r.t_enter_ns),
                     r.complete,
                     serde_json::to_value(r.outcome)
                         .ok()

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use driveby_process::store::{HistoryRow, Store};
-use driveby_wire::config::Iceoryx2Config;
+use driveby_wire::config::{BridgesConfig, Iceoryx2Config};
 
 use crate::cmd::report;
 use crate::exit_code::Code;
@@ -135,7 +135,12 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     outln!()?;
     let plots = args.out.join("report");
     let store = Store::open(&db).with_context(|| format!("opening {}", db.display()))?;
-    report::write_plots(&store, BRIDGE_ID, &rows, &plots, None)?;
+    let f1_hz = BridgesConfig::from_file(cfg.join("bridges.toml"))?
+        .bridges
+        .iter()
+        .find(|b| b.id == BRIDGE_ID)
+        .and_then(|b| b.expected_f1_hz);
+    report::write_plots(&store, BRIDGE_ID, &rows, &plots, None, f1_hz)?;
     let residue: Vec<String> = world.files().difference(&shm_before).cloned().collect();
     outln!()?;
     outln!("database:   {}", db.display())?;

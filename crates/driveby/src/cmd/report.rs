@@ -1,16 +1,19 @@
 //! `driveby report --bridge ID`: a bridge's crossing history from the results store as a
-//! table, a PNG trend plot of the damping indicator (ln of the peak over the moving-load
-//! prediction, or ln peak PSD without the vehicle's axles) with the baseline band (mean ± 2 std)
-//! and the alarmed crossings marked, and the PSD plot of one crossing (`--crossing ID`, else the
-//! latest complete).
+//! table (entry times in UTC), a PNG trend plot of the damping indicator per crossing number (ln
+//! of the peak over the moving-load prediction, or ln peak PSD without the vehicle's axles) with
+//! the baseline band (mean ± 2 std) and the alarmed crossings marked, and the PSD plot of one
+//! crossing (`--crossing ID`, else the latest complete) with its analysis band, its peak and the
+//! bridge's expected f1 (from the bridges file `--config` names).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use driveby_acquire::utc_rfc3339_ms;
 use driveby_process::store::Store;
 
 use crate::exit_code::Code;
+use crate::process_files::ProcessFiles;
 
 #[derive(Args, Debug)]
 pub struct ReportArgs {
@@ -26,6 +29,13 @@ pub struct ReportArgs {
     /// Crossing id whose PSD to plot; the latest complete one when absent.
     #[arg(long)]
     pub crossing: Option<i64>,
+    /// process.toml, for the bridge's expected f1 marked on the PSD plot (from the bridges file
+    /// it names, as `driveby process` reads it) [default: the built-in bridges].
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Replaces the bridges file process.toml names.
+    #[arg(long)]
+    pub bridges: Option<PathBuf>,
 }
 
 pub fn run(args: &ReportArgs) -> Result<()> {
@@ -49,9 +59,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         );
     }
     outln!(
-        "{:>5} {:>16} {:<11} {:>5} {:>7} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  flags",
+        "{:>5} {:<24} {:<11} {:>5} {:>7} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  flags",
         "id",
-        "t_enter_ns",
+        "entered (UTC)",
         "outcome",
         "ok",
         "v m/s",
@@ -65,9 +75,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     )?;
     for r in &rows {
         outln!(
-            "{:>5} {:>16} {:<11} {:>5} {:>7.2} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  {}",
+            "{:>5} {:<24} {:<11} {:>5} {:>7.2} {:>8} {:>11} {:>8} {:>9} {:>7} {:>7} {:>4}  {}",
             r.id,
-            r.t_enter_ns,
+            utc_rfc3339_ms(r.t_enter_ns),
             r.outcome,
             r.complete,
             r.speed_mps,
@@ -87,7 +97,13 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         )?;
     }
     let Some(out) = &args.out else { return Ok(()) };
-    write_plots(&store, &args.bridge, &rows, out, args.crossing)
+    let bridges = ProcessFiles::open(args.config.as_deref())?.bridges(args.bridges.as_deref())?;
+    let f1_hz = bridges
+        .bridges
+        .iter()
+        .find(|b| b.id == args.bridge)
+        .and_then(|b| b.expected_f1_hz);
+    write_plots(&store, &args.bridge, &rows, out, args.crossing, f1_hz)
 }
 
 #[cfg(feature = "plots")]
@@ -101,6 +117,7 @@ pub fn write_plots(
     _rows: &[driveby_process::store::HistoryRow],
     out: &std::path::Path,
     _crossing: Option<i64>,
+    _f1_hz: Option<f64>,
 ) -> Result<()> {
     fail!(
         Code::Usage,
