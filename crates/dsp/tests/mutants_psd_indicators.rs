@@ -97,8 +97,10 @@ fn half_power_width_must_span_three_window_widths_even_on_a_padded_grid() {
     assert!((hp.bandwidth_hz - (hp.hi_hz - hp.lo_hz)).abs() < 1e-15);
     assert!(hp.lo_hz < 5.65 && hp.hi_hz > 5.65, "{hp:?}");
     // An unknown resolution falls back to the bin spacing.
-    spec.resolution_hz = f64::NAN;
-    assert!(half_power_damping(&spec, &peak, 3.0).is_some());
+    for unknown in [f64::NAN, f64::INFINITY, 0.0] {
+        spec.resolution_hz = unknown;
+        assert!(half_power_damping(&spec, &peak, 3.0).is_some(), "{unknown}");
+    }
     // A larger multiple asks for more: 3 x 0.05 passes, 5 x 0.05 = 0.25 Hz does not.
     spec.resolution_hz = 0.05;
     assert_eq!(half_power_damping(&spec, &peak, 5.0), None);
@@ -148,4 +150,39 @@ fn a_flat_top_is_its_own_vertex() {
     let peak = find_peak(&spec, Band::new(2.0, 5.0).expect("band")).expect("peak");
     assert_eq!(peak.index, 2);
     assert_eq!((peak.freq_hz, peak.psd), (2.0, 2.0));
+}
+
+#[test]
+fn half_power_points_interpolate_between_the_bracketing_bins() {
+    // A Lorentzian 1 / (1 + ((f - 5) / 0.8)^2) on a 0.25 Hz grid: half power at 4.2 and 5.8 Hz.
+    // Each point is the straight line through the two bins around it crossing 0.5.
+    let lorentz = |f: f64| 1.0 / (1.0 + ((f - 5.0) / 0.8).powi(2));
+    let spec = spectrum(0.25, 80, lorentz);
+    let peak = find_peak(&spec, Band::new(3.0, 7.0).expect("band")).expect("peak");
+    assert_eq!(peak.bin_freq_hz, 5.0);
+    let hp = half_power_damping(&spec, &peak, 3.0).expect("wide enough");
+    let line =
+        |f0: f64, f1: f64| f0 + (0.5 - lorentz(f0)) / (lorentz(f1) - lorentz(f0)) * (f1 - f0);
+    let (lo, hi) = (line(4.0, 4.25), line(5.75, 6.0));
+    assert!((hp.lo_hz - lo).abs() < 1e-12, "{hp:?} vs {lo}");
+    assert!((hp.hi_hz - hi).abs() < 1e-12, "{hp:?} vs {hi}");
+    assert!(
+        (hp.lo_hz - 4.2).abs() < 0.02 && (hp.hi_hz - 5.8).abs() < 0.02,
+        "{hp:?}"
+    );
+    assert!((hp.damping_ratio - (hi - lo) / (2.0 * peak.freq_hz)).abs() < 1e-12);
+}
+
+#[test]
+fn bin_spacing_of_a_grid_that_does_not_start_at_zero() {
+    let spec = Spectrum {
+        freq_hz: vec![2.0, 2.5, 3.0],
+        density: vec![1.0, 3.0, 1.0],
+        resolution_hz: 0.5,
+    };
+    assert_eq!(spec.df_hz(), 0.5);
+    // The band [2, 3] Hz holds 5 (units)^2/Hz over 0.5 Hz bins.
+    let power = band_power(&spec, Band::new(2.0, 3.0).expect("band")).expect("power");
+    assert_eq!(power, 2.5);
+    assert!(Spectrum::default().df_hz().is_nan());
 }
