@@ -9,6 +9,7 @@
 //! | [`plot_style`] | the bundled font and series colours of every PNG |
 //! | [`shipped`] | the processor's own analysis on a simulated crossing: every "as shipped" number |
 //! | [`rng`] | keyed seeds: every random draw from the identity of what it is for |
+//! | [`template`] | reports' fixed prose in templates, filled with the run's numbers |
 //!
 //! The `driveby` command parses [`StudyArgs`] and calls [`run`].
 
@@ -17,6 +18,7 @@ pub mod paper;
 pub mod plot_style;
 pub mod rng;
 pub mod shipped;
+pub mod template;
 
 use std::path::PathBuf;
 
@@ -56,6 +58,9 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             out: args.out.clone(),
             seed: args.seed,
             quick: args.quick,
+            jobs: args.jobs,
+            season_percent: None,
+            trials: None,
         }),
         other => bail!("unknown study `{other}`; available: paper, detection"),
     }

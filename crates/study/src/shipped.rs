@@ -141,8 +141,16 @@ fn time_at(c: &Crossing, offset_m: f64, x_m: f64) -> Result<u64> {
     Ok(T0_NS + (t_s * 1e9).round() as u64)
 }
 
-/// The detector's event for a complete crossing, timed from the simulation's truth.
-fn event(c: &Crossing, design: &ShippedDesign, sensors: [usize; 2]) -> Result<CrossingEvent> {
+/// The detector's event for a complete crossing, timed from the simulation's truth, with the
+/// deck placed `gnss_error_m` along the road from where it is (a GNSS position error: the
+/// detector sees each axle at its true position plus the error, so each time is that of the
+/// true position minus the error).
+fn event(
+    c: &Crossing,
+    design: &ShippedDesign,
+    sensors: [usize; 2],
+    gnss_error_m: f64,
+) -> Result<CrossingEvent> {
     let span = c.span_m;
     let offset = |i: usize| {
         c.axle_offsets_m
@@ -151,14 +159,15 @@ fn event(c: &Crossing, design: &ShippedDesign, sensors: [usize; 2]) -> Result<Cr
             .with_context(|| format!("the crossing has no axle {}", i + 1))
     };
     let (front_m, rear_m) = (offset(sensors[0])?, offset(sensors[1])?);
-    let rear_exit = time_at(c, rear_m, span)?;
+    let (start, end) = (-gnss_error_m, span - gnss_error_m);
+    let rear_exit = time_at(c, rear_m, end)?;
     Ok(CrossingEvent {
         bridge_id: design.bridge.id.clone(),
         direction: 1,
         outcome: Outcome::Complete,
-        t_front_enter_ns: time_at(c, front_m, 0.0)?,
-        t_front_exit_ns: Some(time_at(c, front_m, span)?),
-        t_rear_enter_ns: Some(time_at(c, rear_m, 0.0)?),
+        t_front_enter_ns: time_at(c, front_m, start)?,
+        t_front_exit_ns: Some(time_at(c, front_m, end)?),
+        t_rear_enter_ns: Some(time_at(c, rear_m, start)?),
         t_rear_exit_ns: Some(rear_exit),
         t_end_ns: rear_exit,
         gnss: GnssStats::default(),
@@ -173,6 +182,19 @@ pub fn analyze_axles(
     rear_mps2: &[f64],
     design: &ShippedDesign,
 ) -> Result<CrossingReport> {
+    analyze_axles_placed(c, front_mps2, rear_mps2, design, 0.0)
+}
+
+/// As [`analyze_axles`], with the crossing window placed by a GNSS fix `gnss_error_m` off
+/// along the road (positive: the receiver reads the trailer ahead of where it is, so the
+/// window opens and closes early).
+pub fn analyze_axles_placed(
+    c: &Crossing,
+    front_mps2: &[f64],
+    rear_mps2: &[f64],
+    design: &ShippedDesign,
+    gnss_error_m: f64,
+) -> Result<CrossingReport> {
     let n = c.len();
     if front_mps2.len() != n || rear_mps2.len() != n {
         bail!(
@@ -182,7 +204,7 @@ pub fn analyze_axles(
         );
     }
     let sensors = design.sensor_indices()?;
-    let ev = event(c, design, sensors)?;
+    let ev = event(c, design, sensors, gnss_error_m)?;
     let fs_hz = c.fs_hz();
     let keep_s = c.t_s.last().copied().unwrap_or(0.0) + 1.0;
     let mut front = AxleBuffer::new(keep_s);
@@ -215,6 +237,16 @@ pub fn analyze_axles(
 
 /// The processor's report of crossing `c` as simulated.
 pub fn analyze(c: &Crossing, design: &ShippedDesign) -> Result<CrossingReport> {
+    analyze_placed(c, design, 0.0)
+}
+
+/// The processor's report of crossing `c` as simulated, its window placed by a GNSS fix
+/// `gnss_error_m` off along the road (see [`analyze_axles_placed`]).
+pub fn analyze_placed(
+    c: &Crossing,
+    design: &ShippedDesign,
+    gnss_error_m: f64,
+) -> Result<CrossingReport> {
     let [f, r] = design.sensor_indices()?;
     let (front, rear) = match (c.axles.get(f), c.axles.get(r)) {
         (Some(f), Some(r)) => (&f.accel_mps2, &r.accel_mps2),
@@ -224,5 +256,5 @@ pub fn analyze(c: &Crossing, design: &ShippedDesign) -> Result<CrossingReport> {
             r + 1
         ),
     };
-    analyze_axles(c, front, rear, design)
+    analyze_axles_placed(c, front, rear, design, gnss_error_m)
 }

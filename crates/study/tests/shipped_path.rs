@@ -181,22 +181,16 @@ fn the_paper_study_reports_the_processors_indicator() {
     assert!(compared > 0, "no case had an indicator to compare");
 }
 
-/// The detection study's per-crossing shipped indicator (what its processor-alarm trials and
-/// error budget use) is what the processor makes of the same crossing.
+/// The detection study's per-crossing numbers (what its alarms compare) are what the processor
+/// makes of the same crossing; and a GNSS error moves the processor's window by the time the
+/// trailer takes to cover it.
 #[test]
 fn the_detection_study_reports_the_processors_indicator() {
-    use driveby_dsp::psd::PsdEngine;
     use driveby_study::detection::cases::Plan;
-    use driveby_study::detection::features::extract;
-    use driveby_study::detection::pool::setup_for;
-    use driveby_vbi::{Bridge, BridgeConfig, VehiclePreset};
+    use driveby_study::detection::pool::{ShippedPoint, design_for};
+    use driveby_study::shipped::analyze_placed;
     let plan = Plan::quick();
-    let case = &plan.cases[plan.headline_case];
-    let f1_hz = Bridge::build(&BridgeConfig::for_span(case.span_m))
-        .expect("bridge")
-        .frequencies_hz()[0];
-    let nominal = VehiclePreset::TruckTrailer.model().expect("preset");
-    let setup = setup_for(case, f1_hz, &nominal, &nominal, 1000.0).expect("setup");
+    let design = design_for(&plan.cases[plan.headline_case]).expect("design");
     let run = Run {
         smooth: false,
         noise_percent: 2.0,
@@ -204,25 +198,37 @@ fn the_detection_study_reports_the_processors_indicator() {
         ..Run::default()
     };
     let crossing = testing::simulate(&run);
-    let features = extract(
-        &crossing,
-        run.speed_mps,
-        &setup,
-        &setup.loads,
-        &mut PsdEngine::new(),
-    )
-    .expect("features");
-    let study = features
-        .shipped
-        .indicator
-        .unwrap_or_else(|| panic!("no shipped indicator: {:?}", features.shipped.refusal));
-    let live = processor_report(&crossing, &run, &setup.design)
-        .damping
-        .expect("the processor's indicator");
-    assert_close("detection study value", study.value, live.value);
+    let report = analyze_placed(&crossing, &design, 0.0).expect("the study's reading");
+    let study = ShippedPoint::of(&report)
+        .unwrap_or_else(|| panic!("no shipped indicator: {:?}", report.error));
+    let live = processor_report(&crossing, &run, &design);
+    let live_damping = live.damping.expect("the processor's indicator");
+    assert_close("detection study value", study.value, live_damping.value);
     assert_close(
         "detection study fall",
         study.expected_fall,
-        live.expected_fall,
+        live_damping.expected_fall,
+    );
+    assert_close(
+        "detection study peak",
+        study.peak_psd,
+        live_damping.peak_psd,
+    );
+    assert_close(
+        "detection study peak frequency",
+        study.peak_freq_hz,
+        live.peak_freq_hz.expect("a peak frequency"),
+    );
+    // A fix 2.5 m ahead of the trailer opens the window 2.5 m / speed early.
+    let shifted = analyze_placed(&crossing, &design, 2.5).expect("shifted reading");
+    let (a, b) = (
+        report.window_start_ns.expect("window") as f64,
+        shifted.window_start_ns.expect("window") as f64,
+    );
+    let expected_ns = 2.5 / run.speed_mps * 1e9;
+    assert!(
+        ((a - b) - expected_ns).abs() < 2e6,
+        "window moved {} ns, expected {expected_ns}",
+        a - b
     );
 }

@@ -1,278 +1,353 @@
-//! The study's PNG figures: ROC curves of the headline comparison, detection rate against the
-//! number of crossings, and crossings needed per case and state. Text uses the DejaVu Sans
-//! font shipped in `crates/study/assets/` through plotters' pure-Rust `ab_glyph` renderer.
-//! Log axes are drawn as linear axes of log10 values with tick labels showing the values.
+//! The study's PNG figures, each readable without the report: categorical axes (bridge states,
+//! seasons) are labelled by name, one category per tick, and their marks are never joined by
+//! lines; every mark is a held-out rate with its 95 % Wilson interval as a vertical bar; the
+//! legend says what each colour is; axes carry units.
 
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow};
-use plotters::coord::Shift;
+use anyhow::{Result, anyhow};
 use plotters::prelude::*;
 
-use super::cases::{HEADLINE_STATE, Plan, STATES};
-use super::indicators::{Indicator, Target};
-use super::report::{Study, best_for};
-use super::trials::cell;
-
+use super::alarm::Indicator;
+use super::cases::{HEADLINE_STATE, SEASONS, STATES};
+use super::report::{HeadRow, Study, head_rows};
+use super::trials::pooled;
 use crate::plot_style::{FONT, colour, ensure_font};
+use driveby_dsp::roc::Proportion;
 
 fn e<E: std::fmt::Display>(what: &'static str) -> impl Fn(E) -> anyhow::Error {
     move |err| anyhow!("{what}: {err}")
 }
 
-struct Line {
+/// One series of marks: label, colour and (x, rate, lo, hi) per mark.
+struct Series {
     label: String,
-    points: Vec<(f64, f64)>,
     colour: RGBColor,
-    markers: bool,
+    marks: Vec<(f64, f64, f64, f64)>,
+    joined: bool,
 }
 
-struct Chart<'a> {
+struct Figure<'a> {
     title: String,
-    x_label: &'a str,
-    y_label: &'a str,
-    x: (f64, f64),
-    y: (f64, f64),
-    x_log: bool,
-    y_log: bool,
-    lines: Vec<Line>,
+    x_desc: &'a str,
+    y_desc: &'a str,
+    /// Category names (x = 0, 1, ...), or empty for a numeric x axis over `x_range`.
+    categories: Vec<String>,
+    x_range: (f64, f64),
+    y_max: f64,
+    /// Horizontal reference lines: value and legend label.
+    refs: Vec<(f64, String)>,
+    series: Vec<Series>,
 }
 
-fn tick(log: bool) -> impl Fn(&f64) -> String {
-    move |v| {
-        let x = if log { 10f64.powf(*v) } else { *v };
-        if log {
-            format!("{:.0}", x)
-        } else {
-            format!("{x:.2}")
-        }
-    }
+fn draw(path: &Path, f: &Figure) -> Result<()> {
+    ensure_font()?;
+    let size = (900u32, 520u32);
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    draw_into(&mut rgb, size, f)?;
+    crate::paper::plot::write_png(path, size, &rgb)
 }
 
-fn draw(area: &DrawingArea<BitMapBackend, Shift>, c: &Chart) -> Result<()> {
-    let mut chart = ChartBuilder::on(area)
-        .caption(&c.title, (FONT, 17))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(c.x.0..c.x.1, c.y.0..c.y.1)
+fn draw_into(rgb: &mut [u8], size: (u32, u32), f: &Figure) -> Result<()> {
+    let root = BitMapBackend::with_buffer(rgb, size).into_drawing_area();
+    root.fill(&WHITE).map_err(e("background"))?;
+    let (x0, x1) = if f.categories.is_empty() {
+        f.x_range
+    } else {
+        (-0.5, f.categories.len() as f64 - 0.5)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&f.title, (FONT, 18))
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, 0.0..f.y_max)
         .map_err(e("chart"))?;
-    let (xt, yt) = (tick(c.x_log), tick(c.y_log));
-    chart
-        .configure_mesh()
-        .x_desc(c.x_label)
-        .y_desc(c.y_label)
-        .label_style((FONT, 12))
+    let cats = f.categories.clone();
+    let x_fmt = move |v: &f64| -> String {
+        if cats.is_empty() {
+            format!("{v:.0}")
+        } else {
+            let k = v.round();
+            if (v - k).abs() < 1e-6 && k >= 0.0 {
+                cats.get(k as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        }
+    };
+    let y_fmt = |v: &f64| format!("{:.0}", 100.0 * v);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(f.x_desc)
+        .y_desc(f.y_desc)
+        .label_style((FONT, 13))
         .axis_desc_style((FONT, 14))
-        .x_label_formatter(&xt)
-        .y_label_formatter(&yt)
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(e("axes"))?;
-    for l in &c.lines {
-        let col = l.colour;
-        let pts = l.points.clone();
-        if l.markers {
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .light_line_style(RGBColor(235, 235, 235));
+    if !f.categories.is_empty() {
+        mesh.x_labels(4 * f.categories.len() + 1).disable_x_mesh();
+    }
+    mesh.draw().map_err(e("axes"))?;
+    for (k, (y, label)) in f.refs.iter().enumerate() {
+        let col = RGBColor(120, 120, 120);
+        let style = ShapeStyle::from(&col).stroke_width(1 + k as u32);
+        chart
+            .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 6, 4, style))
+            .map_err(e("reference"))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+    }
+    for s in &f.series {
+        let col = s.colour;
+        if s.joined {
             chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, col.filled())))
-                .map_err(e("markers"))?;
+                .draw_series(LineSeries::new(s.marks.iter().map(|m| (m.0, m.1)), col))
+                .map_err(e("line"))?;
         }
         chart
-            .draw_series(LineSeries::new(pts, col.stroke_width(2)))
-            .map_err(e("line"))?
-            .label(l.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(3)));
+            .draw_series(
+                s.marks.iter().map(|&(x, _, lo, hi)| {
+                    ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, col, 6)
+                }),
+            )
+            .map_err(e("interval"))?;
+        chart
+            .draw_series(
+                s.marks
+                    .iter()
+                    .map(|&(x, y, _, _)| Circle::new((x, y), 5, col.filled())),
+            )
+            .map_err(e("marks"))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| Circle::new((x + 9, y), 5, col.filled()));
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((FONT, 11))
-        .background_style(WHITE.mix(0.85))
+        .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
+        .label_font((FONT, 13))
+        .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(e("legend"))?;
+    root.present().map_err(e("rendering"))?;
     Ok(())
 }
 
-fn figure(path: &Path, title: &str, charts: &[Chart], rows: usize, cols: usize) -> Result<()> {
-    ensure_font()?;
-    let size = (560 * cols as u32 + 20, 420 * rows as u32 + 50);
-    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-        root.fill(&WHITE).map_err(e("background"))?;
-        let body = root.titled(title, (FONT, 20)).map_err(e("title"))?;
-        for (area, c) in body.split_evenly((rows, cols)).iter().zip(charts) {
-            draw(area, c)?;
-        }
-        root.present().map_err(e("rendering"))?;
-    }
-    let file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::Best);
-    let mut w = enc
-        .write_header()
-        .with_context(|| format!("writing {}", path.display()))?;
-    w.write_image_data(&rgb)
-        .with_context(|| format!("writing {}", path.display()))?;
-    w.finish()
-        .with_context(|| format!("finishing {}", path.display()))
+fn mark(x: f64, p: Option<Proportion>) -> Option<(f64, f64, f64, f64)> {
+    p.map(|p| (x, p.rate, p.lo, p.hi))
 }
 
-/// The indicators drawn: the paper's, a few alternatives, and the headline's best.
-fn shown(study: &Study) -> Vec<&'static str> {
-    let mut v = vec![
-        Indicator::PaperPeakPsd.name(),
-        Indicator::LogPeakPsd.name(),
-        Indicator::SpeedMatchedPeakPsd.name(),
-        Indicator::ExcitationNormPeakPsd.name(),
-        Indicator::ExcitationNormBandPower.name(),
-        Indicator::ContactPeakPsd.name(),
-        Indicator::EnsembleRectPeak.name(),
-    ];
-    if !v.contains(&study.headline.best.indicator) {
-        v.push(study.headline.best.indicator);
-    }
-    v
-}
-
-/// Writes roc_headline.png, detection_vs_crossings.png and crossings_needed.png.
-pub fn write_all(dir: &Path, study: &Study, plan: &Plan) -> Result<()> {
-    let head = &study.cases[plan.headline_case];
-    let hstate = STATES[HEADLINE_STATE].id;
-    let names = shown(study);
-    let roc_chart = |n: usize| Chart {
-        title: format!("ROC, {hstate} vs baseline, N = {n}"),
-        x_label: "false-alarm rate",
-        y_label: "detection rate",
-        x: (0.0, 1.0),
-        y: (0.0, 1.0),
-        x_log: false,
-        y_log: false,
-        lines: names
-            .iter()
-            .enumerate()
-            .filter_map(|(k, name)| {
-                head.trials
-                    .curves
-                    .iter()
-                    .find(|c| c.crossings == n && c.indicator == *name)
-                    .map(|c| Line {
-                        label: name.to_string(),
-                        points: c.points.clone(),
-                        colour: colour(k),
-                        markers: false,
-                    })
-            })
-            .collect(),
-    };
-    let ns: Vec<usize> = [1, 10]
-        .into_iter()
-        .filter(|n| plan.crossings.contains(n))
-        .collect();
-    let charts: Vec<Chart> = ns.iter().map(|&n| roc_chart(n)).collect();
-    figure(
-        &dir.join("roc_headline.png"),
-        &format!("{}: ROC curves", head.case.id),
-        &charts,
-        1,
-        charts.len().max(1),
-    )?;
-
-    let max_n = plan.crossings.last().copied().unwrap_or(1) as f64;
-    let det = Chart {
-        title: format!(
-            "detection at {:.0} % false alarms, {hstate}",
-            100.0 * plan.false_alarm_rate
-        ),
-        x_label: "crossings per state N",
-        y_label: "detection rate",
-        x: (0.0, max_n.log10() * 1.02 + 0.01),
-        y: (0.0, 1.02),
-        x_log: true,
-        y_log: false,
-        lines: names
-            .iter()
-            .enumerate()
-            .map(|(k, name)| Line {
-                label: name.to_string(),
-                points: plan
-                    .crossings
-                    .iter()
-                    .filter_map(|&n| {
-                        cell(&head.trials.cells, hstate, n, name)
-                            .map(|c| ((n as f64).log10(), c.operating_point.detection.rate))
-                    })
-                    .collect(),
-                colour: colour(k),
-                markers: true,
-            })
-            .chain(std::iter::once(Line {
-                label: format!("{:.0} % target", 100.0 * plan.required_detection),
-                points: vec![
-                    (0.0, plan.required_detection),
-                    (max_n.log10(), plan.required_detection),
-                ],
-                colour: RGBColor(180, 180, 180),
-                markers: false,
-            }))
-            .collect(),
-    };
-    figure(
-        &dir.join("detection_vs_crossings.png"),
-        &format!("{}: detection rate against N", head.case.id),
-        &[det],
-        1,
-        1,
-    )?;
-
-    // Crossings needed; "not reached" drawn at twice the largest N.
-    let ceiling = (2.0 * max_n).log10();
-    let needed_chart = |o: &super::report::CaseOutcome| {
-        let series = |label: String, pick: &dyn Fn(&str) -> Option<usize>, k: usize| Line {
-            label,
-            points: STATES
+/// Detection per bridge state (categories) at each number of crossings, same season.
+fn change_sizes(out: &Path, study: &Study, ind: Indicator) -> Result<()> {
+    let plan = &study.plan;
+    let case = &plan.cases[plan.headline_case];
+    let results = study
+        .heldout
+        .get(plan.headline_case)
+        .map_or(&[][..], Vec::as_slice);
+    let k = case.crossings.len() as f64;
+    let series = case
+        .crossings
+        .iter()
+        .enumerate()
+        .map(|(j, &n)| Series {
+            label: format!("{n} crossings per state"),
+            colour: colour(j + 1),
+            marks: case
+                .states
                 .iter()
                 .enumerate()
-                .skip(1)
-                .map(|(i, s)| (i as f64, pick(s.id).map_or(ceiling, |n| (n as f64).log10())))
+                .filter_map(|(i, &s)| {
+                    let dx = (j as f64 - (k - 1.0) / 2.0) * 0.12;
+                    mark(
+                        i as f64 + dx,
+                        pooled(results, ind, |c| {
+                            c.state == s
+                                && c.crossings == n
+                                && c.baseline_season == c.current_season
+                        }),
+                    )
+                })
                 .collect(),
-            colour: colour(k),
-            markers: true,
-        };
-        let paper = |s: &str| o.needed(s, Indicator::PaperPeakPsd.name());
-        let best_d = |s: &str| best_for(o, s, Some(Target::DampingUp)).1;
-        let best_f = |s: &str| best_for(o, s, Some(Target::FrequencyDown)).1;
-        Chart {
-            title: o.case.id.clone(),
-            x_label: "state: 1-3 damping 2.5/3/4 %, 4-5 crack 0.1/0.2",
-            y_label: "crossings needed",
-            x: (0.8, STATES.len() as f64 - 0.8),
-            y: (0.0, ceiling + 0.1),
-            x_log: false,
-            y_log: true,
-            lines: vec![
-                series("paper_peak_psd".into(), &paper, 0),
-                series("best damping-type".into(), &best_d, 1),
-                series("best frequency-type".into(), &best_f, 2),
+            joined: false,
+        })
+        .collect();
+    draw(
+        &out.join("change_sizes.png"),
+        &Figure {
+            title: format!(
+                "Alarms per bridge state, {} m span, class {}, held-out worlds, `{}`",
+                case.span_m,
+                case.road.letter(),
+                ind.id()
+            ),
+            x_desc: "state of the bridge when the current set was driven (unchanged: false alarms)",
+            y_desc: "alarm rate, % of trials",
+            categories: case
+                .states
+                .iter()
+                .map(|&s| STATES[s].label.to_string())
+                .collect(),
+            x_range: (0.0, 1.0),
+            y_max: 1.05,
+            refs: vec![
+                (
+                    plan.required_detection,
+                    format!("goal: {:.0} % detection", 100.0 * plan.required_detection),
+                ),
+                (
+                    plan.false_alarm_rate,
+                    format!(
+                        "alarm set for {:.0} % false alarms",
+                        100.0 * plan.false_alarm_rate
+                    ),
+                ),
             ],
-        }
-    };
-    let charts: Vec<Chart> = study.cases.iter().map(needed_chart).collect();
-    let cols = charts.len().clamp(1, 3);
-    let rows = charts.len().div_ceil(cols).max(1);
-    figure(
-        &dir.join("crossings_needed.png"),
-        &format!(
-            "crossings needed for {:.0} % detection at {:.0} % false alarms (top = not reached by N = {max_n})",
-            100.0 * plan.required_detection,
-            100.0 * plan.false_alarm_rate
-        ),
-        &charts,
-        rows,
-        cols,
+            series,
+        },
     )
+}
+
+/// False alarms per baseline season (categories), one mark per current season.
+fn seasons(out: &Path, study: &Study, ind: Indicator) -> Result<()> {
+    let plan = &study.plan;
+    let results = study
+        .heldout
+        .get(plan.headline_case)
+        .map_or(&[][..], Vec::as_slice);
+    let n = plan.choice_crossings;
+    let k = plan.seasons.len() as f64;
+    let mut y_max: f64 = 0.2;
+    let series: Vec<Series> = plan
+        .seasons
+        .iter()
+        .enumerate()
+        .map(|(j, &t)| Series {
+            label: format!("current set in {}", SEASONS[t].id),
+            colour: colour(j + 1),
+            marks: plan
+                .seasons
+                .iter()
+                .enumerate()
+                .filter_map(|(i, &b)| {
+                    let dx = (j as f64 - (k - 1.0) / 2.0) * 0.14;
+                    mark(
+                        i as f64 + dx,
+                        pooled(results, ind, |c| {
+                            c.state == 0
+                                && c.crossings == n
+                                && c.baseline_season == b
+                                && c.current_season == t
+                        }),
+                    )
+                })
+                .collect(),
+            joined: false,
+        })
+        .collect();
+    for s in &series {
+        for m in &s.marks {
+            y_max = y_max.max(m.3 * 1.1);
+        }
+    }
+    draw(
+        &out.join(format!("seasonal_false_alarms_{}.png", ind.id())),
+        &Figure {
+            title: format!(
+                "False alarms on the unchanged bridge, {n} crossings per state, `{}`",
+                ind.id()
+            ),
+            x_desc: "season the baseline was learned in",
+            y_desc: "false-alarm rate, % of trials",
+            categories: plan
+                .seasons
+                .iter()
+                .map(|&s| SEASONS[s].id.to_string())
+                .collect(),
+            x_range: (0.0, 1.0),
+            y_max: y_max.min(1.05),
+            refs: vec![(
+                plan.false_alarm_rate,
+                format!("alarm set for {:.0} %", 100.0 * plan.false_alarm_rate),
+            )],
+            series,
+        },
+    )
+}
+
+/// Reads one rate off a headline row.
+type Pick = fn(&HeadRow) -> Option<Proportion>;
+
+/// Detection of the headline change and false alarms against the number of crossings.
+fn crossings(out: &Path, study: &Study) -> Result<()> {
+    let plan = &study.plan;
+    let case = &plan.cases[plan.headline_case];
+    let results = study
+        .heldout
+        .get(plan.headline_case)
+        .map_or(&[][..], Vec::as_slice);
+    let rows = head_rows(
+        results,
+        study.choice.chosen,
+        &case.crossings,
+        HEADLINE_STATE,
+    );
+    let pick: [(&str, Pick); 4] = [
+        ("2 -> 3 % detected, same season", |r| r.same_detection),
+        ("2 -> 3 % detected, one season later", |r| r.next_detection),
+        ("false alarms, same season", |r| r.same_false_alarm),
+        ("false alarms, one season later", |r| r.next_false_alarm),
+    ];
+    let series = pick
+        .iter()
+        .enumerate()
+        .map(|(j, (label, f))| Series {
+            label: label.to_string(),
+            colour: colour(j + 1),
+            marks: rows
+                .iter()
+                .filter_map(|r| mark(r.crossings as f64, f(r)))
+                .collect(),
+            joined: true,
+        })
+        .collect();
+    let max_n = case.crossings.iter().max().copied().unwrap_or(1) as f64;
+    draw(
+        &out.join("detection_vs_crossings.png"),
+        &Figure {
+            title: format!(
+                "{} m span, class {}, held-out worlds, `{}`",
+                case.span_m,
+                case.road.letter(),
+                study.choice.chosen.id()
+            ),
+            x_desc: "crossings per state (baseline and current set each)",
+            y_desc: "rate, % of trials",
+            categories: Vec::new(),
+            x_range: (0.0, max_n + 1.0),
+            y_max: 1.05,
+            refs: vec![
+                (
+                    plan.required_detection,
+                    format!("goal: {:.0} % detection", 100.0 * plan.required_detection),
+                ),
+                (
+                    plan.false_alarm_rate,
+                    format!("{:.0} % false alarms", 100.0 * plan.false_alarm_rate),
+                ),
+            ],
+            series,
+        },
+    )
+}
+
+/// Writes every figure.
+pub fn write_all(out: &Path, study: &Study) -> Result<()> {
+    change_sizes(out, study, study.choice.chosen)?;
+    seasons(out, study, Indicator::Shipped)?;
+    if !study.choice.chosen.is_shipped() {
+        seasons(out, study, study.choice.chosen)?;
+    }
+    crossings(out, study)
 }

@@ -1,72 +1,146 @@
-//! The crossings of one bridge: one road profile for all of them, one trailer (its sensor axles
-//! mismatched once, for good), and for each crossing its own speed, payload, tyre pressures
-//! and sensor noise. Every crossing is simulated once, reduced to [`Features`] and kept; trials
-//! later resample these pools.
+//! The crossings of one world: its own ISO 8608 road of the case's class, its own trailer of
+//! the type (each axle and body off the data sheet by the unit spread, drawn once), and for
+//! each crossing its own day of the season (the bridge's temperature as a stiffness factor),
+//! speed, payload, tyres, GNSS window error and sensor noise. Each crossing is simulated once
+//! and read by the processor's own analysis (crate::shipped), the window placed by the
+//! erroneous GNSS fix; trials later resample these readings.
 
 use anyhow::{Context as _, Result};
-use driveby_dsp::contact::{AxleParams, HalfCar};
-use driveby_dsp::excitation::{ModeOne, MovingLoads};
-use driveby_dsp::psd::PsdEngine;
+use driveby_process::CrossingReport;
 use driveby_vbi::{
     Bridge, BridgeConfig, Crack, Damping, DampingModel, IsoSynthesis, RoadProfile, Scenario,
     SpeedProfile, VehicleModel, VehiclePreset,
 };
-use rayon::prelude::*;
-
-use crate::shipped::ShippedDesign;
 use driveby_wire::config::{AnalysisConfig, TrailerResonances};
+use indicatif::ProgressBar;
+use rayon::prelude::*;
+use serde::Serialize;
 
-use super::cases::{Case, STATES, Variation};
-use super::features::{Features, Grid, Setup, extract};
+use super::cases::{Case, Plan, SEASON_DAYS, SEASONS, STATES, Variation, World};
 use crate::rng::Rng;
+use crate::shipped::{self, ShippedDesign};
 
-/// The simulated crossings of one case: `states[s][i]` is crossing i in state s.
-pub struct Pool {
-    pub setup: Setup,
-    /// First natural frequency of each state, Hz.
-    pub state_f1_hz: Vec<f64>,
-    pub states: Vec<Vec<Features>>,
+/// Keys of the draws: every draw is keyed by one of these and the identity of what it is for.
+const KEY_ROAD: u64 = 0x20ad;
+const KEY_TRAILER: u64 = 0x7a11;
+const KEY_TRIP: u64 = 0xc055;
+
+/// One crossing as the study keeps it: what it was, and what the processor read of it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reading {
+    pub world: usize,
+    pub season: usize,
+    pub state: usize,
+    pub index: usize,
+    /// Day of the year (0 = 1 January).
+    pub day: f64,
+    /// The bridge's frequency factor that day (season and weather), 1 = annual mean.
+    pub frequency_factor: f64,
+    /// Speed simulated, m/s.
+    pub speed_true_mps: f64,
+    /// GNSS error that placed the window, m.
+    pub gnss_error_m: f64,
+    /// Seeds of this crossing's road and noise (for the disjointness of the worlds).
+    pub road_seed: u64,
+    pub noise_seed: u64,
+    /// What the processor made of it: its damping indicator, its speed, the indicator's
+    /// expected fall, its peak frequency and peak PSD (None where it made no indicator).
+    pub shipped: Option<ShippedPoint>,
+    /// The processor's reason for making no indicator.
+    pub refusal: Option<String>,
 }
 
-fn bridge_for(span_m: f64, damping_percent: f64, crack_delta: f64) -> Result<Bridge> {
+/// The processor's numbers of one crossing that the alarms compare.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ShippedPoint {
+    pub value: f64,
+    pub speed_mps: f64,
+    pub expected_fall: f64,
+    pub peak_freq_hz: f64,
+    pub peak_psd: f64,
+}
+
+impl ShippedPoint {
+    /// The numbers of a processor report, if it made an indicator.
+    pub fn of(r: &CrossingReport) -> Option<Self> {
+        let d = r.damping?;
+        Some(Self {
+            value: d.value,
+            speed_mps: r.speed_mps,
+            expected_fall: d.expected_fall,
+            peak_freq_hz: r.peak_freq_hz?,
+            peak_psd: d.peak_psd,
+        })
+    }
+}
+
+/// The readings of one world: `readings[season][state]` are that season's crossings of that
+/// state (indexed by the plan's season and state lists).
+pub struct WorldPool {
+    pub world: World,
+    pub readings: Vec<Vec<Vec<Reading>>>,
+    /// The owner's configuration of this bridge (registry f1 = the annual mean).
+    pub design: ShippedDesign,
+}
+
+/// The first natural frequency of the annual-mean intact bridge of `span_m`, Hz.
+pub fn registry_f1_hz(span_m: f64) -> Result<f64> {
+    let b = bridge(span_m, 2.0, 0.0, 1.0)?;
+    b.frequencies_hz()
+        .first()
+        .copied()
+        .context("the bridge has no modes")
+}
+
+/// The bridge of `span_m` with a damping ratio, a crack and its frequencies scaled by
+/// `frequency_factor` (Young's modulus by its square: temperature stiffens or softens the
+/// whole deck, unlike damage, which vbi's element factors model).
+pub fn bridge(
+    span_m: f64,
+    damping_percent: f64,
+    crack: f64,
+    frequency_factor: f64,
+) -> Result<Bridge> {
     let mut config = BridgeConfig::for_span(span_m);
     config.damping = Damping {
         model: DampingModel::default(),
         ratio_percent: damping_percent,
     };
-    if crack_delta > 0.0 {
-        config.cracks = vec![Crack::paper(crack_delta)];
+    if crack > 0.0 {
+        config.cracks = vec![Crack::paper(crack)];
     }
+    let e_pa = config
+        .properties()
+        .context("the bridge's section")?
+        .youngs_modulus_pa;
+    config.youngs_modulus_pa = Some(e_pa * frequency_factor * frequency_factor);
     Bridge::build(&config).context("building the bridge")
 }
 
-/// The trailer of this case: the preset with its rear sensor axle's properties moved by
-/// +/- `mismatch` percent (signs drawn once from the seed).
-fn mismatched_vehicle(mismatch_percent: f64, seed: u64) -> Result<VehicleModel> {
+fn factor(percent: f64, rng: &mut Rng) -> f64 {
+    (1.0 + percent / 100.0 * rng.normal()).max(0.5)
+}
+
+/// This world's trailer: the preset with each axle's properties and each body's mass off the
+/// data sheet by the unit spread.
+fn unit_vehicle(var: &Variation, rng: &mut Rng) -> Result<VehicleModel> {
     let mut v = VehiclePreset::TruckTrailer.model()?;
-    let [_, rear] = sensor_indices(&v)?;
-    let mut rng = Rng::keyed(seed, &[0x7a11]);
-    let mut sign = || if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-    let f = mismatch_percent / 100.0;
-    let a = &mut v.axles[rear];
-    a.unsprung_mass_kg *= 1.0 + f * sign();
-    a.suspension_stiffness_npm *= 1.0 + f * sign();
-    a.suspension_damping_nspm *= 1.0 + f * sign();
-    a.tyre_stiffness_npm *= 1.0 + f * sign();
+    let p = var.trailer_unit_percent;
+    for body in &mut v.bodies {
+        body.mass_kg *= factor(p, rng);
+    }
+    for a in &mut v.axles {
+        a.unsprung_mass_kg *= factor(p, rng);
+        a.suspension_stiffness_npm *= factor(p, rng);
+        a.suspension_damping_nspm *= factor(p, rng);
+        a.tyre_stiffness_npm *= factor(p, rng);
+    }
     Ok(v)
 }
 
-fn sensor_indices(v: &VehicleModel) -> Result<[usize; 2]> {
-    let [a, b] = v
-        .sensor_axles
-        .context("the truck-trailer preset names no sensor axles")?;
-    Ok([a - 1, b - 1])
-}
-
-/// This crossing's vehicle: payload, tyre pressure and suspension drift.
+/// This trip's vehicle: payload, tyre pressure and suspension drift.
 fn drifted(base: &VehicleModel, var: &Variation, rng: &mut Rng) -> VehicleModel {
     let mut v = base.clone();
-    let factor = |percent: f64, rng: &mut Rng| (1.0 + percent / 100.0 * rng.normal()).max(0.5);
     for (k, body) in v.bodies.iter_mut().enumerate() {
         let percent = if k == 0 {
             var.truck_load_percent
@@ -89,102 +163,57 @@ fn drifted(base: &VehicleModel, var: &Variation, rng: &mut Rng) -> VehicleModel 
     v
 }
 
-/// The trailer's data sheet, as the contact-point conversion knows it (nominal values).
-fn nominal_half_car(v: &VehicleModel) -> Result<HalfCar> {
-    let [f, r] = sensor_indices(v)?;
-    let (af, ar) = (&v.axles[f], &v.axles[r]);
-    let body_name = af.body.clone().context("the sensor axle has no body")?;
-    let body = v
-        .bodies
+/// The seed of world `w`'s road.
+pub fn road_seed(seed: u64, w: &World) -> u64 {
+    Rng::keyed(seed, &[KEY_ROAD, w.case as u64, w.index as u64]).next_u64()
+}
+
+/// Crossings a world of `case` simulates.
+pub fn crossings_of(case: &Case, seasons: usize) -> usize {
+    let per_season: usize = case
+        .states
         .iter()
-        .find(|b| b.name == body_name)
-        .context("the sensor axles' body is missing")?;
-    let params = |a: &driveby_vbi::Axle| AxleParams {
-        unsprung_mass_kg: a.unsprung_mass_kg,
-        suspension_stiffness_npm: a.suspension_stiffness_npm,
-        suspension_damping_nspm: a.suspension_damping_nspm,
-        tyre_stiffness_npm: a.tyre_stiffness_npm,
-        tyre_damping_nspm: a.tyre_damping_nspm,
-    };
-    Ok(HalfCar {
-        body_mass_kg: body.mass_kg,
-        pitch_inertia_kgm2: body.pitch_inertia_kgm2.unwrap_or(0.0),
-        front_arm_m: body.x_cg_m - af.x_m,
-        rear_arm_m: ar.x_m - body.x_cg_m,
-        front: params(af),
-        rear: params(ar),
-    })
+        .map(|&s| {
+            if s == 0 {
+                case.baseline_pool
+            } else {
+                case.changed_pool
+            }
+        })
+        .sum();
+    per_season * seasons
 }
 
-/// What the extraction of every crossing of `case` shares: the fine grid, the research band,
-/// the sensor axles of `vehicle` (the simulated trailer), the `nominal` vehicle's half car and
-/// loads, and the processor's design (the bridge owner's configuration) for this bridge.
-pub fn setup_for(
-    case: &Case,
-    f1_hz: f64,
-    vehicle: &VehicleModel,
-    nominal: &VehicleModel,
-    fs_hz: f64,
-) -> Result<Setup> {
-    Ok(Setup {
-        grid: Grid::new(fs_hz, f1_hz)?,
-        f1_hz,
-        band: Setup::band_for(f1_hz)?,
-        sensors: sensor_indices(vehicle)?,
-        spacing_m: vehicle.sensor_spacing_m().context("sensor spacing")?,
-        car: nominal_half_car(nominal)?,
-        mode: ModeOne {
-            span_m: case.span_m,
-            f1_hz,
-            damping_ratio: 0.02,
-        },
-        loads: MovingLoads {
-            offsets_m: nominal.axles.iter().map(|a| a.x_m).collect(),
-            loads_n: nominal.matrices()?.static_loads_n,
-        },
-        // The owner configures the data sheet's trailer and the intact bridge's frequency.
-        design: ShippedDesign::for_vehicle(
-            &case.id,
-            case.span_m,
-            f1_hz,
-            nominal,
-            Some(TrailerResonances::truck_trailer()),
-        )?,
-    })
-}
-
-/// Simulates and reduces every crossing of `case` (all states), in parallel.
-pub fn simulate_case(case: &Case, case_index: usize, var: &Variation, seed: u64) -> Result<Pool> {
-    simulate_states(case, case_index, var, seed, STATES.len())
-}
-
-/// As [`simulate_case`] for the first `state_count` states only; each crossing gets the same
-/// road, trailer, speed and draws as in the full pool.
-pub fn simulate_states(
-    case: &Case,
-    case_index: usize,
-    var: &Variation,
-    seed: u64,
-    state_count: usize,
-) -> Result<Pool> {
-    let case_key = case_index as u64;
+/// What the owner configures for `case`: the data sheet's trailer and the registry's
+/// annual-mean frequency.
+pub fn design_for(case: &Case) -> Result<ShippedDesign> {
     let nominal = VehiclePreset::TruckTrailer.model()?;
-    let vehicle = mismatched_vehicle(case.axle_mismatch_percent, seed ^ (case_key << 32))?;
-    let bridges: Vec<Bridge> = STATES[..state_count.min(STATES.len())]
-        .iter()
-        .map(|s| bridge_for(case.span_m, s.damping_percent, s.crack_delta))
-        .collect::<Result<_>>()?;
-    let state_f1_hz: Vec<f64> = bridges
-        .iter()
-        .map(|b| b.frequencies_hz().first().copied().unwrap_or(f64::NAN))
-        .collect();
-    let f1_hz = state_f1_hz[0];
+    ShippedDesign::for_vehicle(
+        &case.id,
+        case.span_m,
+        registry_f1_hz(case.span_m)?,
+        &nominal,
+        Some(TrailerResonances::truck_trailer()),
+    )
+}
+
+/// Simulates and reads every crossing of world `w`, in parallel, ticking `bar` per crossing.
+pub fn simulate_world(plan: &Plan, w: World, seed: u64, bar: &ProgressBar) -> Result<WorldPool> {
+    let case = plan
+        .cases
+        .get(w.case)
+        .context("the world's case is not in the plan")?;
+    let var = &plan.variation;
+    let key = [w.case as u64, w.index as u64];
+    let vehicle = unit_vehicle(var, &mut Rng::keyed(seed, &[KEY_TRAILER, key[0], key[1]]))?;
+    let design = design_for(case)?;
     let mut scenario = Scenario::default_crossing()?;
-    scenario.bridge = bridges[0].config.clone();
     scenario.noise.percent = var.noise_percent;
-    scenario.solver.tail_s = crate::shipped::tail_s(&AnalysisConfig::default());
+    // The window may close up to three GNSS sigmas late: simulate that much longer.
+    scenario.solver.tail_s =
+        shipped::tail_s(&AnalysisConfig::default()) + 3.0 * var.gnss_error_m / var.speed_min_mps;
     let len = vehicle.length_m();
-    let road_seed = Rng::keyed(seed, &[0x20ad, case_key]).next_u64();
+    let road_seed = road_seed(seed, &w);
     let road = RoadProfile::iso8608(
         case.road,
         road_seed,
@@ -192,38 +221,91 @@ pub fn simulate_states(
         case.span_m + len + 10.0,
         &IsoSynthesis::default(),
     )?;
-    let fs_hz = 1.0 / scenario.solver.dt_s;
-    let setup = setup_for(case, f1_hz, &vehicle, &nominal, fs_hz)?;
-    let jobs: Vec<(usize, usize)> = (0..bridges.len())
-        .flat_map(|s| (0..case.pool_per_state).map(move |i| (s, i)))
-        .collect();
-    let reduced: Vec<Features> = jobs
-        .par_iter()
-        .map_init(PsdEngine::new, |engine, &(s, i)| {
-            let mut rng = Rng::keyed(seed, &[0xc055, case_key, s as u64, i as u64]);
-            let speed = rng.between(var.speed_min_mps, var.speed_max_mps);
-            let v = drifted(&vehicle, var, &mut rng);
-            let mut sc = scenario.clone();
-            sc.motion = SpeedProfile::constant(speed);
-            sc.noise.seed = Some(rng.next_u64());
-            let crossing = sc
-                .simulate_with(&bridges[s], &v, &road)
-                .with_context(|| format!("{} state {} crossing {i}", case.id, STATES[s].id))?;
-            let true_loads = MovingLoads {
-                offsets_m: setup.loads.offsets_m.clone(),
-                loads_n: v.matrices()?.static_loads_n,
+    let mut jobs = Vec::new();
+    for &season in &plan.seasons {
+        for &state in &case.states {
+            let n = if state == 0 {
+                case.baseline_pool
+            } else {
+                case.changed_pool
             };
-            extract(&crossing, speed, &setup, &true_loads, engine)
-                .with_context(|| format!("{} state {} crossing {i}", case.id, STATES[s].id))
+            jobs.extend((0..n).map(|i| (season, state, i)));
+        }
+    }
+    let read: Vec<Reading> = jobs
+        .par_iter()
+        .map(|&(season, state, i)| {
+            let id = [
+                KEY_TRIP,
+                key[0],
+                key[1],
+                season as u64,
+                state as u64,
+                i as u64,
+            ];
+            let mut rng = Rng::keyed(seed, &id);
+            let day = SEASONS[season].first_day + SEASON_DAYS * rng.uniform();
+            let frequency_factor =
+                var.season_factor(day) * (1.0 + var.weather_percent / 100.0 * rng.normal());
+            let speed = rng.between(var.speed_min_mps, var.speed_max_mps);
+            let gnss_error_m = (var.gnss_error_m * rng.normal())
+                .clamp(-3.0 * var.gnss_error_m, 3.0 * var.gnss_error_m);
+            let v = drifted(&vehicle, var, &mut rng);
+            let noise_seed = rng.next_u64();
+            let st = STATES[state];
+            let what = || format!("{} {} {} crossing {i}", case.id, SEASONS[season].id, st.id);
+            let b = bridge(
+                case.span_m,
+                st.damping_percent,
+                st.crack_delta,
+                frequency_factor,
+            )
+            .with_context(what)?;
+            let mut sc = scenario.clone();
+            sc.bridge = b.config.clone();
+            sc.motion = SpeedProfile::constant(speed);
+            sc.noise.seed = Some(noise_seed);
+            let crossing = sc.simulate_with(&b, &v, &road).with_context(what)?;
+            let report =
+                shipped::analyze_placed(&crossing, &design, gnss_error_m).with_context(what)?;
+            bar.inc(1);
+            let shipped = ShippedPoint::of(&report);
+            let refusal = match shipped {
+                Some(_) => None,
+                None => Some(
+                    report
+                        .error
+                        .clone()
+                        .unwrap_or_else(|| "no indicator".into()),
+                ),
+            };
+            Ok(Reading {
+                world: w.index,
+                season,
+                state,
+                index: i,
+                day,
+                frequency_factor,
+                speed_true_mps: speed,
+                gnss_error_m,
+                road_seed,
+                noise_seed,
+                shipped,
+                refusal,
+            })
         })
         .collect::<Result<_>>()?;
-    let mut states: Vec<Vec<Features>> = vec![Vec::new(); bridges.len()];
-    for ((s, _), f) in jobs.iter().zip(reduced) {
-        states[*s].push(f);
+    let mut readings = vec![vec![Vec::new(); case.states.len()]; plan.seasons.len()];
+    for r in read {
+        let si = plan.seasons.iter().position(|&s| s == r.season);
+        let ki = case.states.iter().position(|&s| s == r.state);
+        if let (Some(si), Some(ki)) = (si, ki) {
+            readings[si][ki].push(r);
+        }
     }
-    Ok(Pool {
-        setup,
-        state_f1_hz,
-        states,
+    Ok(WorldPool {
+        world: w,
+        readings,
+        design,
     })
 }

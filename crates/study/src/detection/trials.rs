@@ -1,211 +1,267 @@
-//! Repeated trials from the simulated pools. A trial draws N baseline crossings and N current
-//! crossings (with replacement, so a trial's spread is that of N independent crossings) and
-//! evaluates every indicator's statistic. Null trials draw both sets from the baseline pool;
-//! their statistics fix the 5 % false-alarm threshold, and the changed trials' statistics above
-//! it are detections.
+//! Trials: a baseline of N crossings learned in one season and a current set of N crossings of
+//! one bridge state in the same or another season, drawn from one world's readings (distinct
+//! crossings), and each indicator's alarm on them (super::alarm). Counting alarms over trials
+//! gives the false-alarm rate (current set unchanged) and the detection rate (changed).
 
 use anyhow::{Context as _, Result};
-use driveby_dsp::roc::{OperatingPoint, auc, operating_point, roc_curve};
-use driveby_dsp::stats::special::student_t_sf;
+use driveby_dsp::roc::Proportion;
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::cases::{HEADLINE_STATE, Plan, STATES};
-use super::features::Features;
-use super::indicators::Indicator;
-use super::pool::Pool;
+use super::alarm::{Indicator, alarm};
+use super::cases::{Case, HEADLINE_STATE, Plan, Role};
+use super::pool::{ShippedPoint, WorldPool};
 use crate::rng::Rng;
 
-/// One (state, N, indicator) result (serialised compactly, four significant digits).
-#[derive(Debug, Clone)]
+const KEY_TRIAL: u64 = 0x7e57;
+
+/// What one trial compares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Cell {
-    pub state: &'static str,
+    /// Index into STATES of the current set's state.
+    pub state: usize,
+    /// Indices into SEASONS.
+    pub baseline_season: usize,
+    pub current_season: usize,
+    /// Crossings in the baseline and in the current set.
     pub crossings: usize,
-    pub indicator: &'static str,
-    pub auc: f64,
-    pub operating_point: OperatingPoint,
 }
 
-/// `x` rounded to four significant digits (keeps detection.json small).
-pub fn sig4(x: f64) -> f64 {
-    format!("{x:.3e}").parse().unwrap_or(x)
-}
-
-impl Serialize for Cell {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeStruct;
-        let op = &self.operating_point;
-        let mut st = s.serialize_struct("Cell", 10)?;
-        st.serialize_field("state", self.state)?;
-        st.serialize_field("n", &self.crossings)?;
-        st.serialize_field("indicator", self.indicator)?;
-        st.serialize_field("auc", &sig4(self.auc))?;
-        st.serialize_field("pd", &sig4(op.detection.rate))?;
-        st.serialize_field("pd_lo", &sig4(op.detection.lo))?;
-        st.serialize_field("pd_hi", &sig4(op.detection.hi))?;
-        st.serialize_field("trials", &op.detection.trials)?;
-        st.serialize_field("far", &sig4(op.false_alarm.rate))?;
-        st.serialize_field("threshold", &sig4(op.threshold))?;
-        st.end()
-    }
-}
-
-/// An ROC curve kept for plotting.
-#[derive(Debug, Clone, Serialize)]
-pub struct Curve {
-    pub state: &'static str,
-    pub crossings: usize,
-    pub indicator: &'static str,
-    /// (false-alarm rate, detection rate), thinned.
-    pub points: Vec<(f64, f64)>,
-}
-
-/// Calibration of the t statistic against its nominal Student threshold.
-#[derive(Debug, Clone, Serialize)]
-pub struct Calibration {
-    pub crossings: usize,
-    /// Nominal one-sided 5 % threshold of -t (Student, N - 2 degrees of freedom).
-    pub nominal_threshold: f64,
-    /// Empirical false-alarm rate of the null trials at that threshold.
-    pub false_alarm_rate: f64,
-}
-
-/// All trial results of one case.
-#[derive(Debug, Clone, Serialize)]
-pub struct CaseTrials {
-    pub cells: Vec<Cell>,
-    pub curves: Vec<Curve>,
-    pub t_calibration: Vec<Calibration>,
-}
-
-fn draw<'a>(pool: &'a [Features], n: usize, rng: &mut Rng) -> Vec<&'a Features> {
-    (0..n).map(|_| &pool[rng.index(pool.len())]).collect()
-}
-
-fn thin(points: Vec<(f64, f64)>, keep: usize) -> Vec<(f64, f64)> {
-    if points.len() <= keep {
-        return points;
-    }
-    let step = points.len() as f64 / keep as f64;
-    let mut out: Vec<(f64, f64)> = (0..keep)
-        .map(|k| points[(k as f64 * step) as usize])
-        .collect();
-    if let Some(last) = points.last() {
-        out.push(*last);
+/// The cells of `case`: every state with baseline and current set in the same season, at every
+/// number of crossings; the unchanged bridge and the headline change one season later, at
+/// every number; and the unchanged bridge for every other season pair at `pair_crossings`.
+/// With `training`, only the choice's cells: the unchanged bridge for every season pair and the
+/// headline change in the same season, at `pair_crossings`.
+pub fn cells(plan: &Plan, case: &Case, pair_crossings: usize, training: bool) -> Vec<Cell> {
+    let mut out = Vec::new();
+    let seasons = &plan.seasons;
+    let mut push = |c: Cell| {
+        if !out.contains(&c) {
+            out.push(c);
+        }
+    };
+    for &n in &case.crossings {
+        if training && n != pair_crossings {
+            continue;
+        }
+        for &s in seasons {
+            for &state in &case.states {
+                if !training || state == 0 || state == HEADLINE_STATE {
+                    push(Cell {
+                        state,
+                        baseline_season: s,
+                        current_season: s,
+                        crossings: n,
+                    });
+                }
+            }
+            let next = (s + 1) % super::cases::SEASONS.len();
+            if seasons.contains(&next) && !training {
+                for state in [0, HEADLINE_STATE] {
+                    if case.states.contains(&state) {
+                        push(Cell {
+                            state,
+                            baseline_season: s,
+                            current_season: next,
+                            crossings: n,
+                        });
+                    }
+                }
+            }
+            if n == pair_crossings {
+                for &t in seasons {
+                    push(Cell {
+                        state: 0,
+                        baseline_season: s,
+                        current_season: t,
+                        crossings: n,
+                    });
+                }
+            }
+        }
     }
     out
 }
 
-/// Student t quantile by bisection on the survival function.
-fn t_quantile(upper_tail: f64, df: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 100.0);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if student_t_sf(mid, df) > upper_tail {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+/// One trial's draw and alarms: the indices of its baseline and current crossings in their
+/// pools (readings with an indicator, in pool order) and `(statistic, threshold)` per indicator.
+#[derive(Debug, Clone)]
+pub struct Trial {
+    pub baseline: Vec<usize>,
+    pub current: Vec<usize>,
+    pub alarms: Vec<Option<(f64, f64)>>,
 }
 
-/// Runs every trial of one case.
-pub fn run_case(
-    pool: &Pool,
+/// The readings of `pool` at (season, state) that the processor made an indicator of.
+pub fn points(
+    pool: &WorldPool,
     plan: &Plan,
-    case_index: usize,
-    keep_curves: bool,
-    seed: u64,
-    reference_baseline: Option<usize>,
-) -> Result<CaseTrials> {
-    let k = Indicator::ALL.len();
-    let mut cells = Vec::new();
-    let mut curves = Vec::new();
-    let mut t_calibration = Vec::new();
-    let base_pool = &pool.states[0];
-    for &n in &plan.crossings {
-        // Job (s, t): s = 0 is a null trial, s >= 1 a trial of changed state s.
-        let jobs: Vec<(usize, usize)> = (0..STATES.len())
-            .flat_map(|s| (0..plan.trials).map(move |t| (s, t)))
-            .collect();
-        let stats: Vec<Vec<f64>> = jobs
-            .par_iter()
-            .map(|&(s, t)| {
-                let key = [case_index as u64, n as u64, s as u64, t as u64];
-                let family = reference_baseline.map_or(0x7219, |r| 0x7219_0000 + r as u64);
-                let mut rng = Rng::keyed(seed ^ family, &key);
-                let base = draw(base_pool, reference_baseline.unwrap_or(n), &mut rng);
-                let cur = draw(&pool.states[s], n, &mut rng);
-                super::indicators::statistics(&base, &cur, &pool.setup)
-            })
-            .collect();
-        let column = |s: usize, i: usize| -> Vec<f64> {
-            jobs.iter()
-                .zip(&stats)
-                .filter(|((js, _), _)| *js == s)
-                .map(|(_, v)| v[i])
-                .collect()
-        };
-        for (i, ind) in Indicator::ALL.iter().enumerate().take(k) {
-            let null = column(0, i);
-            for (s, state) in STATES.iter().enumerate().skip(1) {
-                let alt = column(s, i);
-                let op = operating_point(&null, &alt, plan.false_alarm_rate, 0.95)
-                    .with_context(|| format!("operating point of {}", ind.name()))?;
-                cells.push(Cell {
-                    state: state.id,
-                    crossings: n,
-                    indicator: ind.name(),
-                    auc: auc(&null, &alt).context("ROC area")?,
-                    operating_point: op,
-                });
-                if keep_curves && s == HEADLINE_STATE && (n == 1 || n == 10) {
-                    curves.push(Curve {
-                        state: state.id,
-                        crossings: n,
-                        indicator: ind.name(),
-                        points: thin(roc_curve(&null, &alt).context("ROC curve")?, 150),
-                    });
-                }
-            }
-            if reference_baseline.is_none() && *ind == Indicator::SpeedCompPeakPsdT && n >= 3 {
-                let q = t_quantile(plan.false_alarm_rate, n as f64 - 2.0);
-                let alarms = null.iter().filter(|&&v| v > q).count();
-                t_calibration.push(Calibration {
-                    crossings: n,
-                    nominal_threshold: q,
-                    false_alarm_rate: alarms as f64 / null.len() as f64,
-                });
-            }
-        }
+    case: &Case,
+    season: usize,
+    state: usize,
+) -> Vec<ShippedPoint> {
+    let si = plan.seasons.iter().position(|&s| s == season);
+    let ki = case.states.iter().position(|&s| s == state);
+    match (si, ki) {
+        (Some(si), Some(ki)) => pool.readings[si][ki]
+            .iter()
+            .filter_map(|r| r.shipped)
+            .collect(),
+        _ => Vec::new(),
     }
-    Ok(CaseTrials {
-        cells,
-        curves,
-        t_calibration,
+}
+
+/// `n` distinct indices of `0..len` not in `taken` (a partial shuffle of the free ones).
+fn distinct(len: usize, taken: &[usize], n: usize, rng: &mut Rng) -> Vec<usize> {
+    let mut free: Vec<usize> = (0..len).filter(|i| !taken.contains(i)).collect();
+    for k in 0..n.min(free.len()) {
+        let j = k + rng.index(free.len() - k);
+        free.swap(k, j);
+    }
+    free.truncate(n);
+    free
+}
+
+/// Trial `t` of `cell` on world `pool`: `None` when the processor made too few indicators of
+/// the world's crossings to fill both sets.
+#[allow(clippy::too_many_arguments)]
+pub fn run_trial(
+    plan: &Plan,
+    case: &Case,
+    pool: &WorldPool,
+    cell: &Cell,
+    t: usize,
+    indicators: &[Indicator],
+    seed: u64,
+) -> Option<Trial> {
+    let base_pts = points(pool, plan, case, cell.baseline_season, 0);
+    let cur_pts = points(pool, plan, case, cell.current_season, cell.state);
+    let same_pool = cell.state == 0 && cell.baseline_season == cell.current_season;
+    let n = cell.crossings;
+    let need_base = if same_pool { 2 * n } else { n };
+    if base_pts.len() < need_base || cur_pts.len() < n {
+        return None;
+    }
+    let key = [
+        KEY_TRIAL,
+        pool.world.case as u64,
+        pool.world.index as u64,
+        cell.state as u64,
+        cell.baseline_season as u64,
+        cell.current_season as u64,
+        n as u64,
+        t as u64,
+    ];
+    let mut rng = Rng::keyed(seed, &key);
+    let baseline = distinct(base_pts.len(), &[], n, &mut rng);
+    let taken: &[usize] = if same_pool { &baseline } else { &[] };
+    let current = distinct(cur_pts.len(), taken, n, &mut rng);
+    let b: Vec<ShippedPoint> = baseline.iter().map(|&i| base_pts[i]).collect();
+    let c: Vec<ShippedPoint> = current.iter().map(|&i| cur_pts[i]).collect();
+    let alarms = indicators
+        .iter()
+        .map(|&ind| alarm(ind, &case.id, &b, &c, plan.false_alarm_rate))
+        .collect();
+    Some(Trial {
+        baseline,
+        current,
+        alarms,
     })
 }
 
-/// Smallest N whose detection rate reaches `required` for (state, indicator); None if none does.
-pub fn crossings_needed(
-    cells: &[Cell],
-    state: &str,
-    indicator: &str,
-    required: f64,
-) -> Option<usize> {
-    let mut ns: Vec<(usize, f64)> = cells
-        .iter()
-        .filter(|c| c.state == state && c.indicator == indicator)
-        .map(|c| (c.crossings, c.operating_point.detection.rate))
-        .collect();
-    ns.sort_by_key(|p| p.0);
-    ns.into_iter().find(|p| p.1 >= required).map(|p| p.0)
+/// Alarms of one indicator in one cell over a role's worlds.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellResult {
+    pub indicator: Indicator,
+    pub role: Role,
+    #[serde(flatten)]
+    pub cell: Cell,
+    /// `None` when the processor made too few indicators of the crossings to run the alarm.
+    pub alarms: Option<Proportion>,
 }
 
-/// The cell of (state, N, indicator).
-pub fn cell<'a>(cells: &'a [Cell], state: &str, n: usize, indicator: &str) -> Option<&'a Cell> {
-    cells
+/// Runs `plan.trials` trials of every cell on every world of `pools` (all of one role), for
+/// `indicators`, ticking `bar` per trial.
+#[allow(clippy::too_many_arguments)]
+pub fn run_cells(
+    plan: &Plan,
+    case: &Case,
+    pools: &[&WorldPool],
+    cells: &[Cell],
+    indicators: &[Indicator],
+    role: Role,
+    seed: u64,
+    bar: &ProgressBar,
+) -> Result<Vec<CellResult>> {
+    let jobs: Vec<(usize, usize, usize)> = (0..cells.len())
+        .flat_map(|c| (0..pools.len()).flat_map(move |w| (0..plan.trials).map(move |t| (c, w, t))))
+        .collect();
+    let outcomes: Vec<(usize, Option<Vec<bool>>)> = jobs
+        .par_iter()
+        .map(|&(c, w, t)| {
+            let trial = run_trial(plan, case, pools[w], &cells[c], t, indicators, seed);
+            bar.inc(1);
+            let alarms = trial.and_then(|tr| {
+                tr.alarms
+                    .iter()
+                    .map(|a| a.map(|(stat, thr)| stat > thr))
+                    .collect::<Option<Vec<bool>>>()
+            });
+            (c, alarms)
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (ci, cell) in cells.iter().enumerate() {
+        let mine: Vec<&Option<Vec<bool>>> = outcomes
+            .iter()
+            .filter(|(c, _)| *c == ci)
+            .map(|(_, a)| a)
+            .collect();
+        let complete: Option<Vec<&Vec<bool>>> = mine.iter().map(|a| a.as_ref()).collect();
+        for (k, &indicator) in indicators.iter().enumerate() {
+            let alarms = match &complete {
+                Some(trials) if !trials.is_empty() => {
+                    let hits = trials.iter().filter(|a| a[k]).count();
+                    Some(
+                        Proportion::wilson(hits, trials.len(), 0.95)
+                            .context("a detection rate's interval")?,
+                    )
+                }
+                _ => None,
+            };
+            out.push(CellResult {
+                indicator,
+                role,
+                cell: *cell,
+                alarms,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The alarms of `indicator` pooled over the cells of `results` that `keep` selects: `None` if
+/// any of them could not run.
+pub fn pooled(
+    results: &[CellResult],
+    indicator: Indicator,
+    keep: impl Fn(&Cell) -> bool,
+) -> Option<Proportion> {
+    let mut hits = 0;
+    let mut trials = 0;
+    let mut any = false;
+    for r in results
         .iter()
-        .find(|c| c.state == state && c.crossings == n && c.indicator == indicator)
+        .filter(|r| r.indicator == indicator && keep(&r.cell))
+    {
+        let a = r.alarms?;
+        hits += a.hits;
+        trials += a.trials;
+        any = true;
+    }
+    if !any {
+        return None;
+    }
+    Proportion::wilson(hits, trials, 0.95).ok()
 }

@@ -19,7 +19,7 @@ mod figures;
 mod figures_sweeps;
 mod grouping;
 pub mod linearity;
-mod plot;
+pub(crate) mod plot;
 mod report;
 mod run;
 mod shipped_section;

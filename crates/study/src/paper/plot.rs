@@ -231,7 +231,7 @@ pub fn figure(path: &Path, title: &str, panels: &[Panel], rows: usize, cols: usi
 }
 
 /// Encodes an RGB buffer as a compact PNG (best compression, adaptive filters).
-fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<()> {
+pub fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<()> {
     let file =
         std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
