@@ -10,6 +10,7 @@ use driveby_wire::config::ConfigError;
 use serde::Deserialize;
 
 use crate::error::{FleetError, Result};
+use crate::statistic::StatConfig;
 use crate::subjects::valid_token;
 
 /// How a client proves who it is to the NATS servers.
@@ -220,6 +221,72 @@ struct FleetFile {
     replicas: usize,
     #[serde(default = "default_ingest_batch")]
     batch: usize,
+    #[serde(default)]
+    statistic: StatFile,
+}
+
+/// fleet.toml `[statistic]`: each key optional, the defaults of [`StatConfig`].
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StatFile {
+    baseline: Option<usize>,
+    sliding: Option<usize>,
+    draws: Option<usize>,
+    warning_rate: Option<f64>,
+    alarm_rate: Option<f64>,
+}
+
+fn stat_config(origin: &str, f: &StatFile) -> Result<StatConfig> {
+    let d = StatConfig::default();
+    let c = StatConfig {
+        baseline: f.baseline.unwrap_or(d.baseline),
+        sliding: f.sliding.unwrap_or(d.sliding),
+        draws: f.draws.unwrap_or(d.draws),
+        warning_rate: f.warning_rate.unwrap_or(d.warning_rate),
+        alarm_rate: f.alarm_rate.unwrap_or(d.alarm_rate),
+        ..d
+    };
+    if !(10..=1000).contains(&c.baseline) {
+        return Err(FleetError::invalid(
+            origin,
+            "statistic.baseline",
+            c.baseline,
+            "10 to 1000",
+        ));
+    }
+    if !(1..c.baseline).contains(&c.sliding) {
+        return Err(FleetError::invalid(
+            origin,
+            "statistic.sliding",
+            c.sliding,
+            "1 to one less than statistic.baseline",
+        ));
+    }
+    if !(99..=1_000_000).contains(&c.draws) {
+        return Err(FleetError::invalid(
+            origin,
+            "statistic.draws",
+            c.draws,
+            "99 to 1000000",
+        ));
+    }
+    for (key, v) in [
+        ("statistic.warning_rate", c.warning_rate),
+        ("statistic.alarm_rate", c.alarm_rate),
+    ] {
+        if !(v > 0.0 && v < 0.5) {
+            return Err(FleetError::invalid(origin, key, v, "between 0 and 0.5"));
+        }
+    }
+    if c.alarm_rate > c.warning_rate {
+        return Err(FleetError::invalid(
+            origin,
+            "statistic.alarm_rate",
+            c.alarm_rate,
+            "at most statistic.warning_rate",
+        ));
+    }
+    Ok(c)
 }
 
 fn default_durable() -> String {
@@ -244,6 +311,8 @@ pub struct FleetConfig {
     pub replicas: usize,
     /// Messages fetched and committed together.
     pub batch: usize,
+    /// The fleet statistic's settings.
+    pub statistic: StatConfig,
 }
 
 impl FleetConfig {
@@ -257,6 +326,7 @@ impl FleetConfig {
             durable: default_durable(),
             replicas: default_replicas(),
             batch: default_ingest_batch(),
+            statistic: StatConfig::default(),
         })
     }
 
@@ -295,6 +365,7 @@ impl FleetConfig {
             durable: f.durable,
             replicas: f.replicas,
             batch: f.batch,
+            statistic: stat_config(&origin, &f.statistic)?,
         })
     }
 }

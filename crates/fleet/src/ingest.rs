@@ -4,7 +4,8 @@
 //! PostgreSQL by its identity (fleet, trailer, bridge, entry time) and acknowledged only after
 //! the commit: a redelivery finds its row and changes nothing, so every report is stored
 //! exactly once. A message that is not a report is kept in `rejected_messages` with the reason,
-//! never dropped.
+//! never dropped. A stored report queues its bridge for evaluation in the same transaction,
+//! and the worker evaluates queued bridges between batches (crate::evaluate).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -38,6 +39,8 @@ pub struct IngestStats {
     pub errors: AtomicU64,
     /// Workers past their start (migrations, stream, consumer) and consuming.
     pub consuming: AtomicU64,
+    /// Bridge evaluations written.
+    pub evaluations: AtomicU64,
 }
 
 impl IngestStats {
@@ -158,6 +161,10 @@ async fn store_one<C: tokio_postgres::GenericClient>(
                     ],
                 )
                 .await?;
+            if n == 1 {
+                c.execute(crate::evaluate::ENQUEUE, &[&env.fleet, &env.bridge_id])
+                    .await?;
+            }
             Ok(if n == 1 {
                 Outcome::Stored
             } else {
@@ -209,6 +216,26 @@ async fn commit_batch(
         }
     }
     Ok(out)
+}
+
+/// Evaluates the bridges queued by stored reports (this worker's or any other's, a killed
+/// one's included). A failure leaves them queued for the next round.
+async fn evaluate_queued(pg: &mut Client, cfg: &FleetConfig, stats: &IngestStats) {
+    if pg.is_closed() {
+        return;
+    }
+    match crate::evaluate::drain(pg, &cfg.statistic).await {
+        Ok(done) => {
+            stats.evaluations.fetch_add(
+                done.iter().filter(|e| e.written).count() as u64,
+                Ordering::Relaxed,
+            );
+        }
+        Err(e) => {
+            stats.errors.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(error = %e, "bridge evaluation failed; the bridges stay queued");
+        }
+    }
 }
 
 /// Runs one worker until `stop` turns true. PostgreSQL must be reachable at start (its
@@ -283,6 +310,7 @@ pub async fn run_worker(
         }
         delay = Duration::from_millis(100);
         if batch.is_empty() {
+            evaluate_queued(&mut pg, cfg, &stats).await;
             continue;
         }
         match commit_batch(&mut pg, &batch).await {
@@ -298,6 +326,7 @@ pub async fn run_worker(
                         tracing::warn!(error = %e, "ack failed after commit");
                     }
                 }
+                evaluate_queued(&mut pg, cfg, &stats).await;
             }
             Err(e) => {
                 stats.errors.fetch_add(1, Ordering::Relaxed);

@@ -9,7 +9,9 @@
 //! | [`uplink`] | the trailer's results store to JetStream, store and forward |
 //! | [`ingest`] | durable pull consumer workers: JetStream to PostgreSQL, exactly once |
 //! | [`pg`] | the PostgreSQL connection and its versioned migrations |
-//! | [`status`] | bridges, crossings and trailers from PostgreSQL |
+//! | [`statistic`] | the fleet statistic, pure: per-trailer permutation p-values, Stouffer per bridge, trailer problems |
+//! | [`evaluate`] | the bridges' evaluations in PostgreSQL: queue, per-trailer stats, flags, states, alarms |
+//! | [`status`] | bridges, their states, crossings, trailers and alarms from PostgreSQL |
 //!
 //! Async code (tokio) stays inside this crate: each entry point has a `*_blocking` form that
 //! runs it on its own small runtime. Feature `back-office` (default) brings [`ingest`], [`pg`]
@@ -20,9 +22,12 @@ pub mod connect;
 pub mod envelope;
 pub mod error;
 #[cfg(feature = "back-office")]
+pub mod evaluate;
+#[cfg(feature = "back-office")]
 pub mod ingest;
 #[cfg(feature = "back-office")]
 pub mod pg;
+pub mod statistic;
 #[cfg(feature = "back-office")]
 pub mod status;
 pub mod subjects;

@@ -185,7 +185,9 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
     assert_eq!(back, stored);
 
     // The status sums to the table.
-    let status = driveby_fleet::status::query(&client).await.expect("status");
+    let status = driveby_fleet::status::query(&client, None)
+        .await
+        .expect("status");
     assert_eq!(status.crossings, 300);
     assert_eq!(status.trailers, 5);
     assert_eq!(status.bridges.len(), 7);

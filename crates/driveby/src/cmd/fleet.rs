@@ -1,7 +1,7 @@
 //! `driveby fleet ingest|status --config fleet.toml`: the back office. `ingest` runs workers on
-//! the stream's shared durable consumer (JetStream to PostgreSQL, exactly once); `status` lists
-//! the bridges, their crossings and the trailers behind them. The fleet statistic and the
-//! bridges' states are not computed yet.
+//! the stream's shared durable consumer (JetStream to PostgreSQL, exactly once) and evaluates
+//! the bridges their reports touch; `status` lists the bridges with their states, the trailers
+//! and crossings behind them, the latest alarms and the flagged trailers.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -24,8 +24,11 @@ pub struct FleetArgs {
 pub enum FleetCommand {
     /// Ingest workers: reports from JetStream into PostgreSQL, until SIGTERM.
     Ingest(IngestArgs),
-    /// Bridges, crossings and the trailers behind them, from PostgreSQL.
+    /// Bridges and their states, the trailers and crossings behind them, the latest alarms.
     Status(StatusArgs),
+    /// The dashboard: web pages on the fleet's PostgreSQL, behind logins (or, with
+    /// --add-user, create an account).
+    Web(WebArgs),
 }
 
 #[derive(Args, Debug)]
@@ -45,9 +48,50 @@ pub struct StatusArgs {
     /// fleet.toml (only its `postgres` is used).
     #[arg(long)]
     pub config: PathBuf,
+    /// Only this bridge.
+    #[arg(long, value_name = "ID")]
+    pub bridge: Option<String>,
     /// One JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `driveby fleet web`: the dashboard (crates/web) until SIGTERM, or with `--add-user` one
+/// account created (its password from `--password-file` or the first line of standard input).
+#[derive(Args, Debug)]
+pub struct WebArgs {
+    /// fleet.toml (only its `postgres` is used).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub listen: std::net::SocketAddr,
+    /// bridges.toml, whose coordinates place the bridges on the map.
+    #[arg(long, value_name = "FILE")]
+    pub bridges: Option<PathBuf>,
+    /// Hours a session lasts after login.
+    #[arg(long, default_value_t = 8.0)]
+    pub session_hours: f64,
+    /// Cookies only over HTTPS (default: unless listening on loopback; true behind a TLS proxy).
+    #[arg(long, value_name = "BOOL")]
+    pub secure_cookies: Option<bool>,
+    /// Create this account instead of serving.
+    #[arg(long, value_name = "USER")]
+    pub add_user: Option<String>,
+    /// The new account's fleet.
+    #[arg(long, requires = "add_user", value_name = "FLEET")]
+    pub fleet: Option<String>,
+    /// The new account's role: viewer, engineer (acknowledges alarms) or admin (manages accounts).
+    #[arg(long, default_value = "viewer")]
+    pub role: String,
+    /// File whose first line is the new account's password (default: standard input).
+    #[arg(long, requires = "add_user", value_name = "FILE")]
+    pub password_file: Option<PathBuf>,
+    /// Change the account if it exists (its role, fleet and password; its sessions end).
+    #[arg(long, requires = "add_user")]
+    pub replace: bool,
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 pub fn run(args: &FleetArgs) -> Result<()> {
@@ -69,13 +113,76 @@ pub fn run(args: &FleetArgs) -> Result<()> {
         }
         FleetCommand::Status(a) => {
             let cfg = FleetConfig::load(&a.config).map_err(fleet_error)?;
-            let status =
-                driveby_fleet::status::query_blocking(&cfg.postgres).map_err(fleet_error)?;
+            let status = driveby_fleet::status::query_blocking(&cfg.postgres, a.bridge.as_deref())
+                .map_err(fleet_error)?;
             if a.json {
                 outln!("{}", serde_json::to_string_pretty(&status)?)?;
             } else {
                 outln!("{}", driveby_fleet::status::render(&status).trim_end())?;
             }
+            Ok(())
+        }
+        FleetCommand::Web(a) => {
+            use crate::exit_code::{Code, Failure};
+            use driveby_web::WebError;
+            let web_error = |e: WebError| match e {
+                WebError::Fleet(f) => fleet_error(f),
+                WebError::Config(c) => fleet_error(c.into()),
+                e @ WebError::Invalid { .. } => Failure::error(Code::Usage, e.to_string()),
+                e @ WebError::Io { .. } => Failure::error(Code::Unavailable, e.to_string()),
+                e => Failure::error(Code::Internal, e.to_string()),
+            };
+            let cfg = FleetConfig::load(&a.config).map_err(fleet_error)?;
+            if let Some(user) = &a.add_user {
+                let role = driveby_web::auth::Role::parse(&a.role).ok_or_else(|| {
+                    Failure::error(
+                        Code::Usage,
+                        format!("--role {}: viewer, engineer or admin", a.role),
+                    )
+                })?;
+                let fleet = a
+                    .fleet
+                    .as_deref()
+                    .ok_or_else(|| Failure::error(Code::Usage, "--add-user needs --fleet FLEET"))?;
+                let text = match &a.password_file {
+                    Some(p) => std::fs::read_to_string(p).map_err(|e| {
+                        Failure::error(Code::NoInput, format!("{}: {e}", p.display()))
+                    })?,
+                    None => std::io::read_to_string(std::io::stdin()).map_err(|e| {
+                        Failure::error(Code::NoInput, format!("standard input: {e}"))
+                    })?,
+                };
+                let password = text.lines().next().unwrap_or("");
+                driveby_web::accounts::add_user_blocking(
+                    &cfg.postgres,
+                    fleet,
+                    user,
+                    role,
+                    password,
+                    a.replace,
+                )
+                .map_err(web_error)?;
+                outln!("account {user} ({}, fleet {fleet}) saved", role.name())?;
+                return Ok(());
+            }
+            a.log.init();
+            let hours = a.session_hours;
+            if !(hours.is_finite() && hours > 0.0 && hours <= 720.0) {
+                return Err(Failure::error(
+                    Code::Usage,
+                    format!("--session-hours {hours}: 0 < hours <= 720"),
+                ));
+            }
+            let mut web = driveby_web::server::WebConfig::new(&cfg.postgres, a.listen);
+            web.bridges = a.bridges.clone();
+            web.session_ttl = std::time::Duration::from_secs_f64(hours * 3600.0);
+            web.secure_cookies = a.secure_cookies;
+            let stop = stop_on_signal()?;
+            driveby_web::server::serve_blocking(&web, stop, |addr| {
+                tracing::info!(%addr, "dashboard listening");
+                let _ = outln!("dashboard on http://{addr}/");
+            })
+            .map_err(web_error)?;
             Ok(())
         }
     }

@@ -1,0 +1,444 @@
+//! The bridges' evaluations in PostgreSQL (migration 0002). A stored report queues its bridge
+//! (in the ingest transaction); [`drain`] evaluates queued bridges, each in one transaction
+//! under the bridge's advisory lock: dequeue, refresh each trailer's statistic on the bridge
+//! (crate::statistic), update those trailers' flags, combine the unflagged trailers' p-values,
+//! append the evaluation when anything changed, open or close the bridge's alarm. A worker
+//! killed before its commit leaves the bridge queued and its work undone, so any worker's next
+//! drain does it: every evaluation, alarm and flag is written once.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use tokio_postgres::{Client, GenericClient};
+
+use crate::error::{FleetError, Result};
+use crate::statistic::{self, StatConfig, TrailerStat, Usable};
+
+/// Queues a bridge for evaluation (called in the transaction that stores its report).
+pub const ENQUEUE: &str = "INSERT INTO evaluation_queue (fleet, bridge_id) VALUES ($1, $2)
+    ON CONFLICT (fleet, bridge_id) DO NOTHING";
+
+/// What one evaluation found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub fleet: String,
+    pub bridge_id: String,
+    pub state: &'static str,
+    pub statistic: Option<f64>,
+    pub n_trailers: usize,
+    /// Whether a new bridge_evaluations row was written (false: nothing had changed).
+    pub written: bool,
+}
+
+fn lock_key(kind: &str, fleet: &str, id: &str) -> i64 {
+    let bytes = format!("{kind}\u{0}{fleet}\u{0}{id}");
+    let h = bytes.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
+    h as i64
+}
+
+/// Evaluates queued bridges until the queue is empty or only holds bridges another worker is
+/// evaluating right now (those stay queued for the next drain); returns the evaluations done.
+pub async fn drain(pg: &mut Client, cfg: &StatConfig) -> Result<Vec<Evaluation>> {
+    let mut done = Vec::new();
+    let mut busy = BTreeSet::new();
+    loop {
+        let rows = pg
+            .query(
+                "SELECT fleet, bridge_id FROM evaluation_queue ORDER BY queued_at LIMIT 64",
+                &[],
+            )
+            .await
+            .map_err(FleetError::pg("reading the evaluation queue"))?;
+        let queued: Vec<(String, String)> = rows
+            .iter()
+            .map(|r| (r.get(0), r.get(1)))
+            .filter(|k| !busy.contains(k))
+            .collect();
+        if queued.is_empty() {
+            return Ok(done);
+        }
+        for (fleet, bridge) in queued {
+            match evaluate_bridge(pg, &fleet, &bridge, cfg).await? {
+                Some(e) => done.push(e),
+                None => {
+                    busy.insert((fleet, bridge));
+                }
+            }
+        }
+    }
+}
+
+/// Evaluates one bridge if it is queued and no other worker holds it (`None` otherwise).
+pub async fn evaluate_bridge(
+    pg: &mut Client,
+    fleet: &str,
+    bridge: &str,
+    cfg: &StatConfig,
+) -> Result<Option<Evaluation>> {
+    let what = format!("evaluating bridge {fleet}/{bridge}");
+    let tx = pg.transaction().await.map_err(FleetError::pg(&what))?;
+    let locked: bool = tx
+        .query_one(
+            "SELECT pg_try_advisory_xact_lock($1)",
+            &[&lock_key("bridge", fleet, bridge)],
+        )
+        .await
+        .map_err(FleetError::pg(&what))?
+        .get(0);
+    if !locked {
+        return Ok(None);
+    }
+    let dequeued = tx
+        .execute(
+            "DELETE FROM evaluation_queue WHERE fleet = $1 AND bridge_id = $2",
+            &[&fleet, &bridge],
+        )
+        .await
+        .map_err(FleetError::pg(&what))?;
+    if dequeued == 0 {
+        // Evaluated by another worker since it was listed.
+        return Ok(None);
+    }
+    let trailers = refresh_trailer_stats(&tx, fleet, bridge, cfg)
+        .await
+        .map_err(FleetError::pg(&what))?;
+    for t in trailers.keys() {
+        update_flag(&tx, fleet, t, bridge, cfg)
+            .await
+            .map_err(FleetError::pg(&what))?;
+    }
+    let e = write_evaluation(&tx, fleet, bridge, &trailers, cfg)
+        .await
+        .map_err(FleetError::pg(&what))?;
+    tx.commit().await.map_err(FleetError::pg(&what))?;
+    Ok(Some(e))
+}
+
+/// Per trailer on the bridge: its crossings stored, and its statistic.
+struct OnBridge {
+    n_crossings: i64,
+    t_ns: i64,
+    stat: TrailerStat,
+}
+
+/// Recomputes the statistic of each trailer whose crossings of the bridge changed since its
+/// stored one, and returns every trailer's.
+async fn refresh_trailer_stats<C: GenericClient>(
+    tx: &C,
+    fleet: &str,
+    bridge: &str,
+    cfg: &StatConfig,
+) -> std::result::Result<BTreeMap<String, OnBridge>, tokio_postgres::Error> {
+    let cached = tx
+        .query(
+            "SELECT trailer, t_ns, n_crossings, baseline_n, sliding_n, statistic, p_value
+             FROM trailer_bridge_stats WHERE fleet = $1 AND bridge_id = $2",
+            &[&fleet, &bridge],
+        )
+        .await?;
+    let mut cache: BTreeMap<String, OnBridge> = BTreeMap::new();
+    for r in cached {
+        cache.insert(
+            r.get(0),
+            OnBridge {
+                t_ns: r.get(1),
+                n_crossings: r.get(2),
+                stat: TrailerStat {
+                    baseline_n: r.get::<_, i32>(3) as usize,
+                    sliding_n: r.get::<_, i32>(4) as usize,
+                    statistic: r.get(5),
+                    p_value: r.get(6),
+                },
+            },
+        );
+    }
+    let counts = tx
+        .query(
+            "SELECT trailer, count(*), max(t_enter_ns) FROM crossings
+             WHERE fleet = $1 AND bridge_id = $2 GROUP BY trailer",
+            &[&fleet, &bridge],
+        )
+        .await?;
+    let mut out = BTreeMap::new();
+    for r in counts {
+        let trailer: String = r.get(0);
+        let (n, t_ns): (i64, i64) = (r.get(1), r.get(2));
+        if let Some(c) = cache.remove(&trailer)
+            && c.n_crossings == n
+            && c.t_ns == t_ns
+        {
+            out.insert(trailer, c);
+            continue;
+        }
+        let reports = tx
+            .query(
+                "SELECT report::text FROM crossings
+                 WHERE fleet = $1 AND bridge_id = $2 AND trailer = $3 ORDER BY t_enter_ns",
+                &[&fleet, &bridge, &trailer],
+            )
+            .await?;
+        let mut kind: Option<String> = None;
+        let mut usable: Vec<Usable> = Vec::new();
+        for row in &reports {
+            let json: String = row.get(0);
+            if let Some((k, u)) = statistic::usable(&json) {
+                // The trailer's first usable crossing fixes the indicator kind.
+                if kind.get_or_insert_with(|| k.clone()) == &k {
+                    usable.push(u);
+                }
+            }
+        }
+        let key = format!("{fleet}/{bridge}/{trailer}");
+        let c = *cfg;
+        let n_usable = usable.len() as i64;
+        let stat = statistic::trailer_stat(&key, &usable, &c);
+        let state = if stat.p_value.is_some() {
+            "compared"
+        } else {
+            "learning"
+        };
+        tx.execute(
+            "INSERT INTO trailer_bridge_stats (fleet, trailer, bridge_id, t_ns, n_crossings,
+                n_usable, baseline_n, sliding_n, statistic, p_value, state)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11)
+             ON CONFLICT (fleet, trailer, bridge_id) DO UPDATE SET
+                t_ns = EXCLUDED.t_ns, n_crossings = EXCLUDED.n_crossings,
+                n_usable = EXCLUDED.n_usable, baseline_n = EXCLUDED.baseline_n,
+                sliding_n = EXCLUDED.sliding_n, statistic = EXCLUDED.statistic,
+                p_value = EXCLUDED.p_value, state = EXCLUDED.state, updated_at = now()",
+            &[
+                &fleet,
+                &trailer,
+                &bridge,
+                &t_ns,
+                &n,
+                &n_usable,
+                &(stat.baseline_n as i32),
+                &(stat.sliding_n as i32),
+                &stat.statistic,
+                &stat.p_value,
+                &state,
+            ],
+        )
+        .await?;
+        out.insert(
+            trailer,
+            OnBridge {
+                n_crossings: n,
+                t_ns,
+                stat,
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// Opens or clears the trailer's flag from its statistics on all its compared bridges against
+/// the other trailers' on the same bridges. A change queues the trailer's other bridges, whose
+/// fleet statistic it changes.
+async fn update_flag<C: GenericClient>(
+    tx: &C,
+    fleet: &str,
+    trailer: &str,
+    this_bridge: &str,
+    cfg: &StatConfig,
+) -> std::result::Result<(), tokio_postgres::Error> {
+    let rows = tx
+        .query(
+            "SELECT s.bridge_id, s.trailer, s.p_value FROM trailer_bridge_stats s
+             WHERE s.fleet = $1 AND s.state = 'compared' AND s.bridge_id IN (
+                SELECT bridge_id FROM trailer_bridge_stats
+                WHERE fleet = $1 AND trailer = $2 AND state = 'compared')",
+            &[&fleet, &trailer],
+        )
+        .await?;
+    // Per bridge: whether this trailer moved, and how many of the others did.
+    let mut per_bridge: BTreeMap<String, (bool, usize, usize)> = BTreeMap::new();
+    for r in &rows {
+        let (b, t, p): (String, String, f64) = (r.get(0), r.get(1), r.get(2));
+        let m = statistic::moved(p, cfg);
+        let e = per_bridge.entry(b).or_default();
+        if t == trailer {
+            e.0 = m;
+        } else {
+            e.1 += 1;
+            e.2 += usize::from(m);
+        }
+    }
+    let bridges = per_bridge.len();
+    let moved = per_bridge.values().filter(|e| e.0).count();
+    let alone: Vec<&String> = per_bridge
+        .iter()
+        .filter(|(_, e)| statistic::moved_alone(e.0, e.1, e.2, cfg))
+        .map(|(b, _)| b)
+        .collect();
+    let problem = statistic::trailer_problem(bridges, alone.len(), cfg);
+    let changed = if problem {
+        let reason = format!(
+            "its statistic moved alone on {} of its {bridges} compared bridges (moved on {moved})",
+            alone.len()
+        );
+        let (others, others_moved) = per_bridge
+            .values()
+            .fold((0, 0), |(n, m), e| (n + e.1, m + e.2));
+        let moved_bridges: Vec<&String> = per_bridge
+            .iter()
+            .filter(|(_, e)| e.0)
+            .map(|(b, _)| b)
+            .collect();
+        let detail = serde_json::json!({
+            "bridges": bridges,
+            "moved": moved,
+            "share": moved as f64 / bridges as f64,
+            "fleet_share": if others == 0 { 0.0 } else { others_moved as f64 / others as f64 },
+            "moved_bridges": moved_bridges,
+            "moved_alone": alone.len(),
+            "alone_bridges": alone,
+        })
+        .to_string();
+        tx.execute(
+            "INSERT INTO trailer_flags (fleet, trailer, reason, detail)
+             VALUES ($1, $2, $3, $4::text::jsonb)
+             ON CONFLICT (fleet, trailer) WHERE cleared_at IS NULL DO NOTHING",
+            &[&fleet, &trailer, &reason, &detail],
+        )
+        .await?
+    } else {
+        tx.execute(
+            "UPDATE trailer_flags SET cleared_at = now()
+             WHERE fleet = $1 AND trailer = $2 AND cleared_at IS NULL",
+            &[&fleet, &trailer],
+        )
+        .await?
+    };
+    if changed > 0 {
+        tracing::warn!(fleet, trailer, flagged = problem, "trailer flag changed");
+        tx.execute(
+            "INSERT INTO evaluation_queue (fleet, bridge_id)
+             SELECT DISTINCT fleet, bridge_id FROM trailer_bridge_stats
+             WHERE fleet = $1 AND trailer = $2 AND bridge_id <> $3
+             ON CONFLICT (fleet, bridge_id) DO NOTHING",
+            &[&fleet, &trailer, &this_bridge],
+        )
+        .await?;
+    }
+    Ok(())
+}
+
+/// Combines the unflagged trailers' p-values and appends the evaluation if it differs from the
+/// bridge's latest; opens or closes the alarm.
+async fn write_evaluation<C: GenericClient>(
+    tx: &C,
+    fleet: &str,
+    bridge: &str,
+    trailers: &BTreeMap<String, OnBridge>,
+    cfg: &StatConfig,
+) -> std::result::Result<Evaluation, tokio_postgres::Error> {
+    let flagged: BTreeSet<String> = tx
+        .query(
+            "SELECT trailer FROM trailer_flags WHERE fleet = $1 AND cleared_at IS NULL",
+            &[&fleet],
+        )
+        .await?
+        .iter()
+        .map(|r| r.get(0))
+        .collect();
+    let mut p_values = Vec::new();
+    let mut n_flagged = 0_i32;
+    for (t, s) in trailers {
+        if flagged.contains(t) {
+            n_flagged += 1;
+        } else if let Some(p) = s.stat.p_value {
+            p_values.push(p);
+        }
+    }
+    let combined = statistic::stouffer(&p_values);
+    let z = combined.map(|c| c.0);
+    let state = statistic::state(z, cfg);
+    let n_crossings: i64 = trailers.values().map(|s| s.n_crossings).sum();
+    let t_ns = trailers.values().map(|s| s.t_ns).max().unwrap_or(0);
+    let n_trailers = p_values.len() as i32;
+    let seen = trailers.len() as i32;
+    let latest = tx
+        .query_opt(
+            "SELECT id, t_ns, n_crossings, n_trailers, n_trailers_flagged, statistic, state
+             FROM bridge_evaluations WHERE fleet = $1 AND bridge_id = $2
+             ORDER BY id DESC LIMIT 1",
+            &[&fleet, &bridge],
+        )
+        .await?;
+    let same = latest.as_ref().is_some_and(|r| {
+        r.get::<_, i64>(1) == t_ns
+            && r.get::<_, i64>(2) == n_crossings
+            && r.get::<_, i32>(3) == n_trailers
+            && r.get::<_, i32>(4) == n_flagged
+            && r.get::<_, Option<f64>>(5) == z
+    });
+    let eval = Evaluation {
+        fleet: fleet.to_owned(),
+        bridge_id: bridge.to_owned(),
+        state,
+        statistic: z,
+        n_trailers: p_values.len(),
+        written: !same,
+    };
+    if same {
+        return Ok(eval);
+    }
+    let threshold = statistic::alarm_threshold(cfg);
+    let id: i64 = tx
+        .query_one(
+            "INSERT INTO bridge_evaluations (fleet, bridge_id, t_ns, statistic, p_value,
+                threshold, warning_threshold, state, n_trailers, n_trailers_seen,
+                n_trailers_flagged, n_crossings)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) RETURNING id",
+            &[
+                &fleet,
+                &bridge,
+                &t_ns,
+                &z,
+                &combined.map(|c| c.1),
+                &threshold,
+                &statistic::warning_threshold(cfg),
+                &state,
+                &n_trailers,
+                &seen,
+                &n_flagged,
+                &n_crossings,
+            ],
+        )
+        .await?
+        .get(0);
+    match (state, z) {
+        ("alarm", Some(z)) => {
+            let opened = tx
+                .execute(
+                    "INSERT INTO alarms (fleet, bridge_id, evaluation_id, statistic, threshold, t_ns)
+                     VALUES ($1, $2, $3, $4, $5, $6)
+                     ON CONFLICT (fleet, bridge_id) WHERE closed_at IS NULL DO NOTHING",
+                    &[&fleet, &bridge, &id, &z, &threshold, &t_ns],
+                )
+                .await?;
+            if opened > 0 {
+                tracing::warn!(
+                    fleet,
+                    bridge,
+                    statistic = z,
+                    threshold,
+                    "bridge alarm opened"
+                );
+            }
+        }
+        ("normal", _) => {
+            tx.execute(
+                "UPDATE alarms SET closed_at = now(), closed_evaluation_id = $3
+                 WHERE fleet = $1 AND bridge_id = $2 AND closed_at IS NULL",
+                &[&fleet, &bridge, &id],
+            )
+            .await?;
+        }
+        _ => {}
+    }
+    Ok(eval)
+}

@@ -1,0 +1,84 @@
+//! The fleet statistic on simulated fleets (tests/synth): with no change its false-alarm rate
+//! stays at the target as the number of trailers K grows (1, 5, 20), within a binomial
+//! tolerance; on a damped bridge it detects, and more often with more trailers; and each
+//! trailer's permutation p-value is itself calibrated.
+
+mod synth;
+
+use driveby_dsp::roc::wilson_interval;
+use driveby_fleet::statistic::{StatConfig, stouffer, trailer_stat, warning_threshold};
+use synth::{Rng, history};
+
+/// Small sets so that a debug build runs thousands of bridges: the permutation's guarantee
+/// does not depend on the sizes.
+fn cfg() -> StatConfig {
+    StatConfig {
+        baseline: 20,
+        sliding: 5,
+        draws: 99,
+        warning_rate: 0.05,
+        ..StatConfig::default()
+    }
+}
+
+/// The share of `bridges` simulated bridges, each crossed by `k` trailers, whose fleet Z
+/// exceeds the warning threshold; and every trailer's p-value.
+fn run(k: usize, bridges: usize, delta: f64, seed: u64) -> (usize, Vec<f64>) {
+    let c = cfg();
+    let mut rng = Rng::new(seed);
+    let mut hits = 0;
+    let mut all_p = Vec::new();
+    for b in 0..bridges {
+        let p: Vec<f64> = (0..k)
+            .filter_map(|t| {
+                let h = history(&mut rng, b % 7, c.baseline, c.sliding, delta, 1.0);
+                trailer_stat(&format!("b{b}/t{t}"), &h, &c).p_value
+            })
+            .collect();
+        assert_eq!(p.len(), k, "every trailer compared");
+        let (z, _) = stouffer(&p).expect("a Z");
+        hits += usize::from(z > warning_threshold(&c));
+        all_p.extend(p);
+    }
+    (hits, all_p)
+}
+
+#[test]
+fn false_alarm_rate_holds_for_1_5_and_20_trailers() {
+    const BRIDGES: usize = 300;
+    for (k, seed) in [(1, 11), (5, 12), (20, 13)] {
+        let (hits, p) = run(k, BRIDGES, 0.0, seed);
+        // The target is inside the 99.9 % Wilson interval of the measured rate.
+        let (lo, hi) = wilson_interval(hits, BRIDGES, 0.999).expect("interval");
+        eprintln!("K = {k}: {hits} / {BRIDGES} false alarms, 99.9 % interval [{lo:.3}, {hi:.3}]");
+        assert!(lo <= 0.05 && 0.05 <= hi, "K = {k}: {hits} / {BRIDGES}");
+        // And the trailers' own p-values: P(p <= a) close to a.
+        for a in [0.05, 0.2, 0.5] {
+            let below = p.iter().filter(|&&x| x <= a).count();
+            let (lo, hi) = wilson_interval(below, p.len(), 0.999).expect("interval");
+            assert!(
+                lo <= a + 0.005 && a - 0.005 <= hi,
+                "K = {k}, P(p <= {a}): {below} / {}",
+                p.len()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_damped_bridge_is_found_more_often_by_more_trailers() {
+    const BRIDGES: usize = 60;
+    let mut rates = Vec::new();
+    for (k, seed) in [(1, 21), (5, 22), (20, 23)] {
+        let (hits, _) = run(k, BRIDGES, 1.0, seed);
+        eprintln!("K = {k}: 2 % -> 3 % found on {hits} / {BRIDGES} bridges");
+        rates.push(hits);
+    }
+    // Five current crossings of one trailer, each shifted by a quarter of its scatter or less
+    // (less near the cancellation speed, which also weighs less): one trailer finds the change
+    // on about one bridge in eight at 5 %, five on about 45 %, twenty on over 90 % (measured on
+    // 100 bridges each: 13, 44, 93).
+    assert!(rates[0] < 20, "{rates:?}");
+    assert!(rates[1] > rates[0] + 8, "{rates:?}");
+    assert!(rates[2] >= 48 && rates[2] > rates[1] + 15, "{rates:?}");
+}
