@@ -6,7 +6,7 @@
 use driveby_dsp::indicators::{
     Band, IndicatorOptions, band_power, find_peak, half_power_damping, indicators,
 };
-use driveby_dsp::psd::{PeriodogramOptions, Spectrum, periodogram};
+use driveby_dsp::psd::{PeriodogramOptions, PsdEngine, Spectrum, Window, periodogram};
 
 fn spectrum(df_hz: f64, bins: usize, density: impl Fn(f64) -> f64) -> Spectrum {
     let freq_hz: Vec<f64> = (0..bins).map(|k| k as f64 * df_hz).collect();
@@ -185,4 +185,28 @@ fn bin_spacing_of_a_grid_that_does_not_start_at_zero() {
     let power = band_power(&spec, Band::new(2.0, 3.0).expect("band")).expect("power");
     assert_eq!(power, 2.5);
     assert!(Spectrum::default().df_hz().is_nan());
+}
+
+#[test]
+fn an_engine_reused_with_another_window_uses_that_window() {
+    // One engine, one record length, the window changing between calls: each spectrum must be
+    // the one a fresh computation gives.
+    let x: Vec<f64> = (0..500)
+        .map(|k| (k as f64 * 0.3).sin() + 0.01 * k as f64)
+        .collect();
+    let mut engine = PsdEngine::new();
+    for window in [
+        Window::Hann,
+        Window::Rectangular,
+        Window::Blackman,
+        Window::Hann,
+    ] {
+        let opts = PeriodogramOptions {
+            window,
+            ..PeriodogramOptions::paper()
+        };
+        let reused = engine.periodogram(&x, 100.0, &opts).expect("psd");
+        let fresh = periodogram(&x, 100.0, &opts).expect("psd");
+        assert_eq!(reused, fresh, "{window:?}");
+    }
 }
