@@ -1,14 +1,17 @@
 //! `driveby status`: for the person installing a trailer. Attaches to the running acquisition
 //! daemon (its health on iceoryx2) and processor (its iceoryx2 node and results store) and
 //! shows each sensor node, GNSS, the speed source, the CAN bus, the recorder, the last crossing
-//! and the uplink, refreshed in the terminal until Ctrl-C; `--once` prints it once and
-//! `--json` one snapshot as JSON. Ends with status 69 (unavailable), one line per reason on
-//! standard error, when something an installer must fix is wrong ([`check::problems`]).
+//! and the uplink's backlog (`--uplink-config`), refreshed in the terminal until Ctrl-C;
+//! `--once` prints it once and `--json` one snapshot as JSON. Ends with status 69 (unavailable),
+//! one line per reason on standard error, when something an installer must fix is wrong
+//! ([`check::problems`]).
 
 mod check;
 mod gather;
 mod render;
 mod snapshot;
+#[cfg(feature = "uplink")]
+mod uplink;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -25,7 +28,7 @@ use crate::exit_code::Code;
 use crate::process_files::ProcessFiles;
 use check::{Limits, Problem};
 use gather::{ProcessorRef, Watch};
-use snapshot::Snapshot;
+use snapshot::{Snapshot, UplinkState};
 
 #[derive(Args, Debug)]
 pub struct StatusArgs {
@@ -42,6 +45,11 @@ pub struct StatusArgs {
     /// The results database; overrides process.toml's.
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// uplink.toml of the trailer's uplink, for its backlog [default: /etc/driveby/uplink.toml
+    /// when it exists].
+    #[cfg(feature = "uplink")]
+    #[arg(long)]
+    pub uplink_config: Option<PathBuf>,
     /// Print one snapshot as JSON and exit with the status.
     #[arg(long, conflicts_with = "once")]
     pub json: bool,
@@ -108,6 +116,47 @@ fn resolve(args: &StatusArgs) -> Result<(Iceoryx2Config, TypedCodec, f64, Proces
     ))
 }
 
+/// The uplink whose backlog is shown, when there is one.
+#[cfg(feature = "uplink")]
+type UplinkSource = Option<uplink::UplinkRef>;
+/// A build without the uplink shows none.
+#[cfg(not(feature = "uplink"))]
+struct UplinkSource;
+
+#[cfg(feature = "uplink")]
+fn open_uplink(args: &StatusArgs) -> Result<UplinkSource> {
+    const INSTALLED: &str = "/etc/driveby/uplink.toml";
+    match &args.uplink_config {
+        Some(p) => Ok(Some(uplink::UplinkRef::open(p)?)),
+        None if std::path::Path::new(INSTALLED).is_file() => Ok(Some(uplink::UplinkRef::open(
+            std::path::Path::new(INSTALLED),
+        )?)),
+        None => Ok(None),
+    }
+}
+
+#[cfg(not(feature = "uplink"))]
+fn open_uplink(_args: &StatusArgs) -> Result<UplinkSource> {
+    Ok(UplinkSource)
+}
+
+#[cfg(feature = "uplink")]
+fn uplink_now(u: &UplinkSource) -> Option<UplinkState> {
+    u.as_ref().map(uplink::UplinkRef::state)
+}
+
+#[cfg(not(feature = "uplink"))]
+fn uplink_now(_u: &UplinkSource) -> Option<UplinkState> {
+    None
+}
+
+/// The snapshot now, with the uplink's backlog.
+fn snapshot(watch: &Watch, processor: &ProcessorRef, uplink: &UplinkSource) -> Snapshot {
+    let mut s = watch.snapshot(processor);
+    s.uplink = uplink_now(uplink);
+    s
+}
+
 fn seconds(what: &str, s: f64) -> Result<Duration> {
     if !(s.is_finite() && (0.0..=3600.0).contains(&s)) {
         fail!(Code::Usage, "--{what} {s}: not a time from 0 to 3600 s");
@@ -124,6 +173,7 @@ pub fn run(args: &StatusArgs) -> Result<()> {
         ..Limits::default()
     };
     let (ice, codec, silent_after_s, processor) = resolve(args)?;
+    let uplink = open_uplink(args)?;
     let mut watch =
         Watch::open(&ice, codec, silent_after_s).context("attaching to the daemon's health")?;
     let problems = if args.json || args.once {
@@ -136,7 +186,7 @@ pub fn run(args: &StatusArgs) -> Result<()> {
             }
             watch.wait(left.min(Duration::from_millis(200)));
         }
-        let s = watch.snapshot(&processor);
+        let s = snapshot(&watch, &processor, &uplink);
         let (problems, warnings) = (check::problems(&s, &limits), check::warnings(&s));
         if args.json {
             let report = JsonReport {
@@ -152,7 +202,7 @@ pub fn run(args: &StatusArgs) -> Result<()> {
         }
         problems
     } else {
-        live(&mut watch, &processor, &limits, interval)?
+        live(&mut watch, &processor, &uplink, &limits, interval)?
     };
     if problems.is_empty() {
         return Ok(());
@@ -180,6 +230,7 @@ fn exit_status(problems: &[Problem]) -> u8 {
 fn live(
     watch: &mut Watch,
     processor: &ProcessorRef,
+    uplink: &UplinkSource,
     limits: &Limits,
     interval: Duration,
 ) -> Result<Vec<Problem>> {
@@ -190,7 +241,7 @@ fn live(
     }
     loop {
         watch.drain();
-        let s = watch.snapshot(processor);
+        let s = snapshot(watch, processor, uplink);
         let (problems, warnings) = (check::problems(&s, limits), check::warnings(&s));
         // Clear the screen and go home, then the text: no terminal library needed.
         outln!(

@@ -142,9 +142,7 @@ impl Uplink {
 
     /// Stored reports not yet acknowledged.
     pub fn backlog(&mut self) -> Result<u64> {
-        let cursor = self.state.cursor()?;
-        let (stored, _) = self.source.count_after(cursor)?;
-        Ok(stored.saturating_sub(self.state.settled_after(cursor)?))
+        self.state.unsent(&mut self.source)
     }
 
     /// Reports the hub has acknowledged.

@@ -6,8 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use rusqlite::{Connection, OptionalExtension, params};
+use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 
+use super::source::Source;
 use crate::error::{FleetError, Result};
 
 const SCHEMA: &str = "
@@ -62,6 +63,32 @@ impl State {
             path: path.to_path_buf(),
             conn,
         })
+    }
+
+    /// Opens an existing state file read only (`driveby status`, beside a running uplink);
+    /// `None` when there is none yet (the uplink has never run).
+    pub fn open_read_only(path: &Path) -> Result<Option<Self>> {
+        if !path.exists() {
+            return Ok(None);
+        }
+        let e = FleetError::sqlite;
+        let conn = Connection::open_with_flags(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        )
+        .map_err(e(path))?;
+        conn.busy_timeout(Duration::from_secs(5)).map_err(e(path))?;
+        Ok(Some(Self {
+            path: path.to_path_buf(),
+            conn,
+        }))
+    }
+
+    /// Stored reports not yet settled (acknowledged, or found unsendable).
+    pub fn unsent(&self, source: &mut Source) -> Result<u64> {
+        let cursor = self.cursor()?;
+        let (stored, _) = source.count_after(cursor)?;
+        Ok(stored.saturating_sub(self.settled_after(cursor)?))
     }
 
     /// Every source row at or below this is settled.
@@ -149,4 +176,32 @@ impl State {
             .map(|n| n as u64)
             .map_err(FleetError::sqlite(&self.path))
     }
+}
+
+/// The uplink's backlog as `driveby status` shows it, read without writing either file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Backlog {
+    /// Stored reports not yet acknowledged by the hub.
+    pub unsent: u64,
+    /// Reports the hub has acknowledged.
+    pub sent: u64,
+    /// The state file exists (the uplink has run).
+    pub state_exists: bool,
+}
+
+/// The backlog of the uplink whose results store is `store` and state file `state`.
+pub fn backlog(store: &Path, state: &Path) -> Result<Backlog> {
+    let mut source = Source::new(store);
+    Ok(match State::open_read_only(state)? {
+        Some(st) => Backlog {
+            unsent: st.unsent(&mut source)?,
+            sent: st.sent_count()?,
+            state_exists: true,
+        },
+        None => Backlog {
+            unsent: source.count_after(0)?.0,
+            sent: 0,
+            state_exists: false,
+        },
+    })
 }

@@ -10,7 +10,8 @@ use super::snapshot::{DaemonReport, Snapshot};
 /// One thing wrong.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Problem {
-    /// What it is about: `node 2`, `gnss`, `speed`, `bus`, `recording`, `processor`, `acquire`.
+    /// What it is about: `node 2`, `gnss`, `speed`, `bus`, `recording`, `processor`, `acquire`,
+    /// `uplink`.
     pub what: String,
     /// One short line for the installer.
     pub message: String,
@@ -230,6 +231,20 @@ pub fn warnings(s: &Snapshot) -> Vec<Problem> {
                 format!(
                     "{} speed frames from other J1939 senders dropped",
                     r.speed.other_sender_frames
+                ),
+            ));
+        }
+    }
+    if let Some(u) = &s.uplink {
+        if let Some(e) = &u.error {
+            out.push(Problem::new("uplink", format!("backlog unreadable: {e}")));
+        }
+        if let Some(b) = u.backlog.filter(|&b| b > u.backlog_warn) {
+            out.push(Problem::new(
+                "uplink",
+                format!(
+                    "{b} reports not yet sent, above backlog_warn = {}",
+                    u.backlog_warn
                 ),
             ));
         }

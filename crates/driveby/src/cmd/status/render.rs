@@ -65,8 +65,24 @@ pub fn text(s: &Snapshot, problems: &[Problem], warnings: &[Problem]) -> String 
         }
     }
     let _ = match &s.uplink {
-        Some(u) => writeln!(o, "\nuplink     backlog {} reports", u.backlog),
-        None => writeln!(o, "\nuplink     no uplink"),
+        Some(u) => match (u.backlog, &u.error) {
+            (Some(b), _) => writeln!(
+                o,
+                "\nuplink     backlog {b} reports unsent, {} sent{}",
+                u.sent.unwrap_or(0),
+                if u.state_exists {
+                    format!(" (state {})", u.state_file)
+                } else {
+                    " (the uplink has not run yet)".to_string()
+                }
+            ),
+            (None, e) => writeln!(
+                o,
+                "\nuplink     backlog unknown: {}",
+                e.as_deref().unwrap_or("unreadable")
+            ),
+        },
+        None => writeln!(o, "\nuplink     no uplink configured (--uplink-config)"),
     };
     for (title, list) in [("problems", problems), ("warnings", warnings)] {
         if !list.is_empty() {

@@ -195,9 +195,21 @@ pub struct LastCrossing {
     pub speed_mps: f64,
 }
 
-/// The uplink's backlog (not known to this version).
+/// The uplink (store and forward to the fleet), from its uplink.toml and state file.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct UplinkState {
-    /// Reports stored but not yet acknowledged by the hub.
-    pub backlog: u64,
+    /// The uplink.toml read.
+    pub config: String,
+    /// The uplink's state file (which reports the hub has acknowledged).
+    pub state_file: String,
+    /// The state file exists: the uplink has run.
+    pub state_exists: bool,
+    /// Reports stored but not yet acknowledged by the hub; `None`: unreadable.
+    pub backlog: Option<u64>,
+    /// Reports the hub has acknowledged.
+    pub sent: Option<u64>,
+    /// uplink.toml's `backlog_warn`: a larger backlog is a warning.
+    pub backlog_warn: u64,
+    /// Why the store or the state file could not be read.
+    pub error: Option<String>,
 }
