@@ -131,7 +131,12 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
     wait_count(&client, 200, "the first 200 reports").await;
     // The two workers stored them between them (how JetStream shares the pull requests out
     // under a light load is its business: sometimes one worker gets them all); then one
-    // stops and the other carries on alone.
+    // stops and the other carries on alone. A worker counts a batch just after its commit,
+    // which the table may show first.
+    wait_for("the workers to count their commits", LIMIT, || async {
+        (a_stats.stored() + b_stats.stored() >= 200).then_some(())
+    })
+    .await;
     assert_eq!(a_stats.stored() + b_stats.stored(), 200);
     a_stop.send(true).expect("stop a");
     a_task.await.expect("worker a ends");
@@ -145,6 +150,10 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
         ));
     }
     wait_count(&client, 300, "all 300 reports").await;
+    wait_for("worker b to count its commits", LIMIT, || async {
+        (b_stats.stored() - b_before >= 100).then_some(())
+    })
+    .await;
     assert_eq!(a_stats.stored(), a_before);
     assert_eq!(
         b_stats.stored() - b_before,
@@ -377,6 +386,10 @@ async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
     let (n, got) = fleet_rows(&client).await;
     assert_eq!(n, 240);
     assert_eq!(got, want);
+    wait_for("the workers to count their commits", LIMIT, || async {
+        (a.stored() + b.stored() >= 240).then_some(())
+    })
+    .await;
     assert_eq!(a.stored() + b.stored(), 240);
     stop_tx.send(true).expect("stop");
     a_stop.send(true).expect("stop a");

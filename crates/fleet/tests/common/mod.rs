@@ -352,6 +352,32 @@ impl Postgres {
             self.port
         )
     }
+
+    /// `pg_ctl restart -m fast`: every connection is cut, the server comes back on its port.
+    pub fn restart(&self) {
+        let d = self.data.display().to_string();
+        let out = pg_run(&[
+            pg_bin("pg_ctl").display().to_string(),
+            "-D".into(),
+            d.clone(),
+            "-m".into(),
+            "fast".into(),
+            "-o".into(),
+            format!(
+                "-p {} -k {d} -c listen_addresses=127.0.0.1 -c fsync=off",
+                self.port
+            ),
+            "-l".into(),
+            format!("{d}/log"),
+            "-w".into(),
+            "restart".into(),
+        ]);
+        assert!(
+            out.status.success(),
+            "pg_ctl restart: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
 
 impl Drop for Postgres {
