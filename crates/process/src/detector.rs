@@ -95,12 +95,22 @@ pub struct Fix {
     pub fix_type: u8,
 }
 
+/// A fix this long after the previous usable one counts as reacquired after a dropout, s.
+pub const REACQUIRE_AFTER_S: f64 = 0.5;
+/// How far a reacquired fix may disagree with the one before the dropout: a consumer
+/// receiver's position error, m.
+pub const REACQUIRE_GNSS_ERROR_M: f64 = 3.0;
+/// Largest relative error of the wheel-based speed dead reckoning relies on.
+pub const WHEEL_SPEED_ERROR: f64 = 0.05;
+
 #[derive(Debug, Clone)]
 struct Active {
     direction: i8,
     t_front_enter_ns: u64,
     edges: [Option<u64>; 3],
     max_progress_m: f64,
+    /// The last fix fell back beyond the bound (a reversal once the next one does too).
+    fell_back: bool,
     stopped_since_ns: Option<u64>,
     gnss: GnssStats,
 }
@@ -116,6 +126,12 @@ struct Track {
     t_prev_ns: Option<u64>,
     /// No position since the start or the last data gap: a crossing may be under way unseen.
     fresh: bool,
+    /// At the last fix a nearer deck's corridor held the trailer alongside this deck.
+    shadowed: bool,
+    /// Time of the last usable fix that set the progress, ns.
+    t_fix_ns: Option<u64>,
+    /// Progress from speed samples since that fix, m.
+    dead_reckoned_m: f64,
     active: Option<Active>,
 }
 
@@ -149,6 +165,9 @@ impl CrossingDetector {
                 progress_m: None,
                 t_prev_ns: None,
                 fresh: true,
+                shadowed: false,
+                t_fix_ns: None,
+                dead_reckoned_m: 0.0,
                 active: None,
             })
             .collect();
@@ -200,8 +219,9 @@ impl CrossingDetector {
         self.last_good_fix_ns = Some(t);
         let cos_tol = self.cfg.heading_tolerance_deg.to_radians().cos();
         let moving = fix.speed_mps.is_finite() && fix.speed_mps > 1.0;
-        for i in 0..self.tracks.len() {
-            let track = &mut self.tracks[i];
+        // Progress and lateral offset of the front axle per deck driven along.
+        let mut seen: Vec<Option<(f64, f64)>> = vec![None; self.tracks.len()];
+        for (track, slot) in self.tracks.iter_mut().zip(seen.iter_mut()) {
             let heading_dir = if moving && fix.heading_deg.is_finite() {
                 let c = (fix.heading_deg - track.heading_deg).to_radians().cos();
                 if c >= cos_tol {
@@ -248,7 +268,28 @@ impl CrossingDetector {
             } else {
                 track.length_m - front_along
             };
-            self.advance(i, t, progress, front_left.abs(), out);
+            *slot = Some((progress, front_left.abs()));
+        }
+        let (corridor, spacing) = (self.cfg.corridor_half_width_m, self.spacing_m);
+        for (i, obs) in seen.iter().enumerate() {
+            let Some((progress, left)) = *obs else {
+                continue;
+            };
+            let shadowed = self
+                .tracks
+                .iter()
+                .zip(seen.iter())
+                .enumerate()
+                .any(|(j, (o, s))| {
+                    s.is_some_and(|(pj, lj)| {
+                        j != i
+                            && lj < left
+                            && lj <= corridor
+                            && (-corridor..o.length_m + spacing).contains(&pj)
+                    })
+                });
+            self.tracks[i].shadowed = shadowed;
+            self.advance(i, t, progress, left, true, out);
         }
     }
 
@@ -265,7 +306,7 @@ impl CrossingDetector {
             if let (Some(prog), Some(p)) = (track.progress_m, track.t_prev_ns) {
                 // Trapezoid since this track's last position, whatever updates came between.
                 let dt_s = t.saturating_sub(p) as f64 * 1e-9;
-                self.advance(i, t, prog + 0.5 * (v0 + speed_mps) * dt_s, 0.0, out);
+                self.advance(i, t, prog + 0.5 * (v0 + speed_mps) * dt_s, 0.0, false, out);
             }
         }
         self.dead_reckon_stats(t);
@@ -331,24 +372,39 @@ impl CrossingDetector {
         }));
     }
 
-    /// Moves track `i` to `progress` at `t` (lateral offset `left_abs_m`), emitting edges.
+    /// Moves track `i` to `progress` at `t` (lateral offset `left_abs_m`) from a fix or, with
+    /// `from_fix` false, from a speed sample, emitting edges.
     fn advance(
         &mut self,
         i: usize,
         t: u64,
         progress: f64,
         left_abs_m: f64,
+        from_fix: bool,
         out: &mut Vec<DetectorOutput>,
     ) {
         let (spacing, cfg, speed) = (self.spacing_m, self.cfg, self.speed_mps);
         let track = &mut self.tracks[i];
         let len = track.length_m;
         let t_prev = track.t_prev_ns.replace(t).unwrap_or(t);
+        // How far this fix may fall behind the dead-reckoned progress beyond the tolerance.
+        let mut reacquired_slack_m = 0.0;
+        if from_fix {
+            let t_fix = track.t_fix_ns.replace(t);
+            if t_fix.is_some_and(|f| t.saturating_sub(f) as f64 * 1e-9 > REACQUIRE_AFTER_S) {
+                reacquired_slack_m =
+                    REACQUIRE_GNSS_ERROR_M + WHEEL_SPEED_ERROR * track.dead_reckoned_m;
+            }
+            track.dead_reckoned_m = 0.0;
+        } else if let Some(p) = track.progress_m {
+            track.dead_reckoned_m += (progress - p).max(0.0);
+        }
         let Some(p_old) = track.progress_m.replace(progress) else {
             // First position: already on the deck means the crossing's start was missed.
             let fresh = std::mem::replace(&mut track.fresh, false);
             if fresh
                 && track.active.is_none()
+                && !track.shadowed
                 && left_abs_m <= cfg.corridor_half_width_m
                 && (0.0..len + spacing).contains(&progress)
             {
@@ -373,13 +429,14 @@ impl CrossingDetector {
             return;
         }
         if track.active.is_none() {
-            if p_old < 0.0 && progress >= 0.0 {
+            if p_old < 0.0 && progress >= 0.0 && !track.shadowed {
                 let t_enter = interpolate(t_prev, p_old, t, progress, 0.0);
                 track.active = Some(Active {
                     direction: track.direction,
                     t_front_enter_ns: t_enter,
                     edges: [None; 3],
                     max_progress_m: progress,
+                    fell_back: false,
                     stopped_since_ns: None,
                     gnss: GnssStats::default(),
                 });
@@ -420,11 +477,22 @@ impl CrossingDetector {
             Self::abort(track, a, Outcome::Complete, t_exit, out);
             return;
         }
-        a.max_progress_m = a.max_progress_m.max(progress);
-        if progress < a.max_progress_m - cfg.reverse_tolerance_m {
-            Self::abort(track, a, Outcome::Reversed, t, out);
-            return;
+        if from_fix {
+            let behind = progress < a.max_progress_m - cfg.reverse_tolerance_m - reacquired_slack_m;
+            if behind && a.fell_back {
+                Self::abort(track, a, Outcome::Reversed, t, out);
+                return;
+            }
+            a.fell_back = behind;
         }
+        a.max_progress_m = if a.fell_back {
+            a.max_progress_m
+        } else if reacquired_slack_m > 0.0 {
+            // The returned fix is believed over the dead reckoning before it.
+            progress
+        } else {
+            a.max_progress_m.max(progress)
+        };
         if speed < cfg.stop_speed_mps {
             let since = *a.stopped_since_ns.get_or_insert(t);
             if (t - since) as f64 * 1e-9 > cfg.max_stop_s {

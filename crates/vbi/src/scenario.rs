@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::bridge::{Bridge, BridgeConfig};
 use crate::coupled::{Crossing, RunSpan, VehicleBlock, run};
 use crate::error::{Result, VbiError, require_non_negative};
+use crate::gnss::GnssErrorConfig;
 use crate::motion::{SolverSettings, SpeedProfile};
 use crate::noise::add_noise;
 use crate::road::{IsoSynthesis, RoadClass, RoadProfile};
@@ -223,6 +224,9 @@ pub struct Scenario {
     pub solver: SolverSettings,
     #[serde(default)]
     pub noise: NoiseConfig,
+    /// Errors of the position and speed inputs (exact by default).
+    #[serde(default)]
+    pub gnss: GnssErrorConfig,
 }
 
 impl Scenario {
@@ -255,6 +259,7 @@ impl Scenario {
                 "class = \"csv\" needs a csv path",
             ));
         }
+        self.gnss.validate()?;
         if !(self.noise.percent.is_finite() && (0.0..=100.0).contains(&self.noise.percent)) {
             return Err(VbiError::config("noise.percent", "must lie in [0, 100]"));
         }

@@ -149,6 +149,7 @@ pub fn scenario(case: &Case) -> Scenario {
             ..SolverSettings::default()
         },
         noise: NoiseConfig::default(),
+        gnss: Default::default(),
     }
 }
 
