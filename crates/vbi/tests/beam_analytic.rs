@@ -34,16 +34,23 @@ fn first_three_frequencies_match_the_analytic_series() {
         let jf = j as f64;
         let exact = jf * jf * std::f64::consts::PI / (2.0 * L * L) * (E * J / MU).sqrt();
         let rel = (f[j - 1] - exact) / exact;
-        // Consistent mass converges from above; 20 elements are well inside 0.1 % for mode 3.
+        eprintln!("mode {j}: FE above the analytic series by {rel:.2e}");
+        // Consistent mass converges from above. Measured 4.2e-7, 6.8e-6, 3.4e-5 for modes 1-3.
+        let tol = [2e-6, 2e-5, 1e-4][j - 1];
         assert!(
-            (0.0..1e-3).contains(&rel),
+            (0.0..tol).contains(&rel),
             "mode {j}: FE {} vs {exact} ({rel:e})",
             f[j - 1]
         );
     }
     // The independent eigen-solve recorded in REFERENCE section 1.
     for (got, want) in f.iter().zip([5.6553, 22.621, 50.899]) {
-        assert!((got - want).abs() / want < 1e-4, "{got} vs {want}");
+        eprintln!(
+            "{got} Hz vs eigen-solve {want}: {:.2e}",
+            (got - want).abs() / want
+        );
+        // Measured at most 1.2e-5; the references are rounded to 5 digits (up to 2.2e-5).
+        assert!((got - want).abs() / want < 5e-5, "{got} vs {want}");
     }
 }
 
@@ -76,6 +83,8 @@ fn crack_model_meets_table_3_within_two_percent() {
             .expect("cracked bridge")
             .frequencies_hz()[0];
         let rel = (f1 - want) / want;
+        eprintln!("delta {delta}: {f1:.3} Hz vs Table 3 {want} Hz ({rel:+.2e})");
+        // The paper's claim; measured at most 6.8e-3 (delta 0.3).
         assert!(
             rel.abs() < 0.02,
             "delta {delta}: {f1:.3} Hz vs Table 3 {want} Hz"

@@ -98,8 +98,9 @@ fn check(damping_percent: f64, speed: f64) -> (f64, f64) {
 fn undamped_moving_force_matches_fryba() {
     let (during, after) = check(0.0, 20.0);
     eprintln!("undamped: max error {during:.2e} during, {after:.2e} after (of P L^3 / 48 E J)");
+    // Measured 1.5e-3 during, 2.8e-3 after.
     assert!(
-        during < 5e-3 && after < 5e-3,
+        during < 4e-3 && after < 5e-3,
         "errors {during:.2e} during, {after:.2e} after"
     );
 }
@@ -109,8 +110,9 @@ fn damped_moving_force_matches_fryba() {
     for (xi, v) in [(2.0, 20.0), (5.0, 28.0)] {
         let (during, after) = check(xi, v);
         eprintln!("xi {xi} %, {v} m/s: max error {during:.2e} during, {after:.2e} after");
+        // Measured at most 5.4e-4 during, 7.4e-4 after.
         assert!(
-            during < 5e-3 && after < 5e-3,
+            during < 2e-3 && after < 2e-3,
             "xi {xi} %: {during:.2e} during, {after:.2e} after"
         );
     }

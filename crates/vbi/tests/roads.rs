@@ -22,8 +22,9 @@ fn variance_equals_the_sum_of_gd_dn() {
         let n = h.len() as f64;
         let mean = h.iter().sum::<f64>() / n;
         let sample = h.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        // Measured 2.6e-15 (rounding).
         assert!(
-            (sample - var).abs() < 1e-9 * var,
+            (sample - var).abs() < 1e-14 * var,
             "{class:?}: {sample} vs {var}"
         );
         // Analytic: the integral of Gd(n0) (n / n0)^-2 over the synthesised bins' cells.
@@ -32,6 +33,12 @@ fn variance_equals_the_sum_of_gd_dn() {
         let (na, nb) = ((first - 0.5) / period, (last + 0.5) / period);
         let gd = class.gd_n0_m3();
         let analytic = gd * ISO_N0 * ISO_N0 * (1.0 / na - 1.0 / nb);
+        eprintln!(
+            "{class:?}: sample vs stated variance {:.2e}, stated vs analytic {:.2e}",
+            (sample - var).abs() / var,
+            (var - analytic).abs() / analytic
+        );
+        // Measured 7.6e-4 for every class.
         assert!(
             (var - analytic).abs() < 2e-3 * analytic,
             "{class:?}: {var} vs {analytic}"
@@ -52,6 +59,7 @@ fn displacement_psd_has_the_class_level_and_slope_minus_two() {
     fft.process(&mut input, &mut spec).expect("fft");
     let gd = RoadClass::B.gd_n0_m3();
     let (mut sx, mut sy, mut sxx, mut sxy, mut m) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut worst = 0.0f64;
     for (k, c) in spec.iter().enumerate().skip(1) {
         let nk = k as f64 / length;
         if !(0.02..=3.9).contains(&nk) {
@@ -59,8 +67,10 @@ fn displacement_psd_has_the_class_level_and_slope_minus_two() {
         }
         let psd = 2.0 * c.norm_sqr() * dx * dx / length;
         let want = gd * (nk / ISO_N0).powi(-2);
+        worst = worst.max((psd / want - 1.0).abs());
+        // Measured at most 2.6e-14 (rounding).
         assert!(
-            (psd / want - 1.0).abs() < 1e-6,
+            (psd / want - 1.0).abs() < 1e-13,
             "n = {nk}: {psd:e} vs {want:e}"
         );
         let (x, y) = (nk.ln(), psd.ln());
@@ -71,7 +81,9 @@ fn displacement_psd_has_the_class_level_and_slope_minus_two() {
         m += 1.0;
     }
     let slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
-    assert!((slope + 2.0).abs() < 1e-6, "slope {slope}");
+    eprintln!("periodogram vs Gd: worst {worst:.2e}; slope {slope} ");
+    // Measured 4.4e-16 off -2 (rounding).
+    assert!((slope + 2.0).abs() < 2e-15, "slope {slope}");
 }
 
 #[test]

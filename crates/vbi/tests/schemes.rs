@@ -50,7 +50,12 @@ fn both_schemes_follow_the_exact_solution() {
         let rel = max_error(scheme, 1e-3) / amplitude;
         eprintln!("{scheme:?}: max error {rel:.2e} of the amplitude at w dt = 0.02");
         // Period error of both schemes is O((w dt)^2) = 4e-4 per cycle; six cycles accumulate.
-        assert!(rel < 2e-3, "{scheme:?}: max error {rel:e} of the amplitude");
+        // Measured 6.3e-4 (Wilson-theta) and 2.6e-4 (Newmark).
+        let tol = match scheme {
+            Scheme::NewmarkAverage => 8e-4,
+            _ => 1.5e-3,
+        };
+        assert!(rel < tol, "{scheme:?}: max error {rel:e} of the amplitude");
     }
 }
 
@@ -60,8 +65,10 @@ fn both_schemes_are_second_order() {
         let e1 = max_error(scheme, 4e-3);
         let e2 = max_error(scheme, 2e-3);
         let order = (e1 / e2).log2();
+        eprintln!("{scheme:?}: observed order {order:.3}");
         assert!(
-            (1.8..2.3).contains(&order),
+            // Measured 1.998 (Wilson-theta) and 2.000 (Newmark).
+            (1.99..2.01).contains(&order),
             "{scheme:?}: observed order {order:.2}"
         );
     }

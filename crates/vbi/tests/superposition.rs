@@ -80,6 +80,7 @@ fn difference_of_two_cars_is_one_car_driven_by_the_difference_of_their_inputs() 
     eprintln!("linearity: rms mismatch {rel:.2e} of the difference signal (bridge and after)");
     // Not exactly zero: the coupled solve imposes the bridge deflection at t + theta dt, the
     // single car sees its linear extrapolation from the step values.
+    // Measured 2.3e-3.
     assert!(rel < 3e-3, "mismatch {rel:e}");
 }
 
@@ -119,7 +120,8 @@ fn on_a_stiff_bridge_the_time_shifted_difference_cancels_the_road() {
         .collect();
     let rel = rms(&diff) / rms(&front);
     eprintln!("road cancellation on a stiff bridge: {rel:.2e} of one car's rms acceleration");
-    assert!(rel < 0.01, "residual {rel:e}");
+    // Measured 4.1e-6.
+    assert!(rel < 2e-5, "residual {rel:e}");
     // And on the real bridge the difference is not small: the bridge is what remains.
     let real = Bridge::build(&BridgeConfig::paper()).expect("bridge");
     let out = run(
@@ -170,6 +172,7 @@ fn newmark_and_wilson_agree_on_a_truck_trailer_crossing() {
             .collect();
         let rel = rms(&e) / rms(&w.axles[i].accel_mps2);
         eprintln!("axle {}: Newmark vs Wilson rms difference {rel:.2e}", i + 1);
+        // Measured 1.26e-2 (axle 4) and 1.82e-2 (axle 5).
         assert!(rel < 0.02, "axle {}: {rel:e}", i + 1);
     }
     let e: Vec<f64> = w
@@ -179,7 +182,9 @@ fn newmark_and_wilson_agree_on_a_truck_trailer_crossing() {
         .map(|(a, b)| a - b)
         .collect();
     let rel = rms(&e) / rms(&w.midspan_disp_m);
-    assert!(rel < 0.01, "midspan: {rel:e}");
+    eprintln!("midspan: Newmark vs Wilson rms difference {rel:.2e}");
+    // Measured 1.5e-4.
+    assert!(rel < 5e-4, "midspan: {rel:e}");
 }
 
 #[test]

@@ -182,12 +182,13 @@ fn sprung_mass_crossing_matches_an_independent_modal_solution() {
     let e_mid = err(&fe.midspan_disp_m, &ref_mid);
     let e_a = err(&fe.axles[0].accel_mps2, &ref_a);
     eprintln!("sprung mass vs modal RK4: midspan {e_mid:.2e}, mass acceleration {e_a:.2e} of peak");
+    // Measured 2.3e-3 and 9.8e-3.
     assert!(
-        e_mid < 0.01,
+        e_mid < 5e-3,
         "midspan deflection differs by {e_mid:.2e} of its peak"
     );
     assert!(
-        e_a < 0.03,
+        e_a < 0.02,
         "mass acceleration differs by {e_a:.2e} of its peak"
     );
 }
