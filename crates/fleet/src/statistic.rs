@@ -278,14 +278,14 @@ mod tests {
 
     #[test]
     fn stouffer_of_one_p_is_its_own_z_and_of_opposites_is_zero() {
-        let (z, p) = stouffer(&[0.025]).unwrap();
+        let (z, p) = stouffer(&[0.025]).expect("a Z");
         assert!((z - 1.959_963_985).abs() < 1e-6, "{z}");
         assert!((p - 0.025).abs() < 1e-9);
-        let (z, _) = stouffer(&[0.1, 0.9]).unwrap();
+        let (z, _) = stouffer(&[0.1, 0.9]).expect("a Z");
         assert!(z.abs() < 1e-9);
         // Four trailers each at z = 1: Z = 4 / 2 = 2.
         let p1 = normal_sf(1.0);
-        let (z, _) = stouffer(&[p1; 4]).unwrap();
+        let (z, _) = stouffer(&[p1; 4]).expect("a Z");
         assert!((z - 2.0).abs() < 1e-6, "{z}");
         assert!(stouffer(&[]).is_none());
     }
@@ -294,7 +294,7 @@ mod tests {
     fn usable_needs_a_complete_clean_report_with_a_finite_indicator() {
         let good = r#"{"complete":true,"speed_mps":20.0,"quality":{"flags":[]},
             "damping":{"kind":"excitation_norm","value":-1.5,"expected_fall":0.2}}"#;
-        let (k, u) = usable(good).unwrap();
+        let (k, u) = usable(good).expect("usable");
         assert_eq!(k, "excitation_norm");
         assert_eq!(u.value, -1.5);
         assert_eq!(u.expected_fall, 0.2);
