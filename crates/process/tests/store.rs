@@ -161,19 +161,32 @@ fn database_survives_kill_9_mid_write() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .expect("child");
-    let marker = dir.join("live.sqlite.started");
+    // Kill it once it has committed crossings and is still writing: poll the file read-only
+    // until 50 rows are in (a generous deadline, not a guess at how long that takes).
+    let committed = || {
+        let flags = rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY;
+        rusqlite::Connection::open_with_flags(&path, flags)
+            .and_then(|c| {
+                c.busy_timeout(Duration::from_secs(5))?;
+                c.query_row("SELECT count(*) FROM crossings", [], |r| r.get::<_, i64>(0))
+            })
+            .unwrap_or(0)
+    };
     let t0 = std::time::Instant::now();
-    while !marker.exists() && t0.elapsed() < Duration::from_secs(60) {
+    while committed() < 50 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "the child committed no 50 crossings in 2 minutes"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(800));
     child.kill().expect("SIGKILL");
     let _ = child.wait();
     let store = Store::open(&path).expect("reopens after kill -9");
     assert!(store.integrity_ok().expect("check"));
     let n = store.count().expect("count");
     eprintln!("crossings committed before SIGKILL: {n}");
-    assert!(n > 0);
+    assert!(n >= 50, "{n}");
     // Every committed crossing is whole: its quality row is there too.
     let h = store.history("demo-15m").expect("history");
     assert_eq!(h.len() as i64, n);
