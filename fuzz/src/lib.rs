@@ -19,6 +19,7 @@ use driveby_wire::config::{
     AcquireConfig, BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig,
 };
 use driveby_wire::mcap_read::{McapReader, ReadOptions};
+use driveby_wire::topics::{self, CanFrameMsg, CanFramesMsg, Decode, Encode, TrailerAccelMsg};
 
 /// A target's body.
 pub type Target = fn(&[u8]);
@@ -32,6 +33,7 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("recover", recover_file),
     ("mcap_source", mcap_source),
     ("config", config),
+    ("sample_messages", sample_messages),
 ];
 
 /// Most frames a candump or MCAP source target reads of one input (inputs are small).
@@ -150,4 +152,62 @@ pub fn config(data: &[u8]) {
     let _ = TrailerConfig::from_toml_str(text, "fuzz.toml");
     let _ = BridgesConfig::from_toml_str(text, "fuzz.toml");
     let _ = Iceoryx2Config::from_toml_str(text, "fuzz.toml");
+}
+
+/// The sample topics' message decoders (protobuf and JSON). A protobuf message that decodes
+/// must encode again and decode to itself: the protobuf form keeps every value it read (NaN
+/// samples as NaN: converting one may quiet it).
+pub fn sample_messages(data: &[u8]) {
+    let _ = TrailerAccelMsg::decode(topics::JSON, data);
+    let _ = CanFrameMsg::decode(topics::JSON, data);
+    if let Ok(m) = TrailerAccelMsg::decode(topics::PROTOBUF, data) {
+        let mut again = Vec::new();
+        let encoded = m.encode(topics::TRAILER_ACCEL.format, &mut again);
+        let back = TrailerAccelMsg::decode(topics::PROTOBUF, &again);
+        let bits = |m: &TrailerAccelMsg| {
+            let s: Vec<u32> = m
+                .samples_mps2
+                .iter()
+                .map(|&x| {
+                    if x.is_nan() {
+                        u32::MAX
+                    } else {
+                        (x as f32).to_bits()
+                    }
+                })
+                .collect();
+            (m.t_ns, m.axle, m.node, m.seq, m.rate_hz.to_bits(), s)
+        };
+        assert!(
+            encoded.is_ok() && back.as_ref().is_ok_and(|b| bits(b) == bits(&m)),
+            "accel {m:?} re-encoded reads back as {back:?}"
+        );
+    }
+    if let Ok(m) = CanFramesMsg::decode(topics::PROTOBUF, data) {
+        let mut again = Vec::new();
+        let encoded = m.encode(topics::CAN_FRAMES.format, &mut again);
+        let back = CanFramesMsg::decode(topics::PROTOBUF, &again);
+        // An empty batch encodes to nothing, which reads back as no frames.
+        assert!(
+            encoded.is_ok() && back.as_ref().is_ok_and(|b| *b == m),
+            "frames {m:?} re-encoded read back as {back:?}"
+        );
+    }
+}
+
+/// The crossing report reader (results store rows, iceoryx2 payloads, uplink messages): a
+/// report that reads writes again, reads back, and fits an iceoryx2 payload or is refused.
+pub fn crossing_report(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(report) = CrossingReport::from_json(text, "fuzz.json") else {
+        return;
+    };
+    let again = report.to_json().expect("a report that reads writes");
+    let back = CrossingReport::from_json(&again, "again").expect("a written report reads");
+    assert_eq!(back.schema_version, report.schema_version);
+    if let Ok(payload) = CrossingReportJson::from_report(&report) {
+        let _ = payload.report("payload").expect("a payload reads back");
+    }
 }

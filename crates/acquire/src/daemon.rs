@@ -95,7 +95,7 @@ impl Loop<'_> {
         }
     }
 
-    fn record<T: serde::Serialize>(&mut self, topic: topics::Topic, t_ns: u64, msg: &T) {
+    fn record<T: topics::Encode>(&mut self, topic: topics::Topic, t_ns: u64, msg: &T) {
         if let Some(r) = &mut self.sinks.recorder
             && let Err(e) = r.write(topic, t_ns, msg)
         {

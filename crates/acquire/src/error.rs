@@ -64,21 +64,13 @@ pub enum RecordError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// The MCAP writer failed.
+    /// The MCAP writer failed, or a message could not be encoded.
     #[error("writing recording {path} failed")]
     Write {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: mcap::McapError,
-    },
-    /// A message could not be serialised.
-    #[error("cannot serialise a {topic} message")]
-    Json {
-        /// Topic.
-        topic: &'static str,
-        /// The underlying error.
-        source: serde_json::Error,
+        source: driveby_wire::mcap_write::WriteError,
     },
 }
 

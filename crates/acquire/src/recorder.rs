@@ -1,5 +1,7 @@
-//! MCAP recorder: raw frames and decoded topics as `json` messages with `jsonschema` schemas,
-//! compressed chunks, rotation by size and age, and retention of old files.
+//! MCAP recorder: raw frames (batched, about ten messages a second) and decoded topics through
+//! wire's one recording writer (the sample topics as protobuf, the rest as JSON), compressed
+//! chunks, rotation by size and age, and
+//! retention of old files.
 //!
 //! Durability: a new file's header, metadata, schemas and channels are written, fdatasync'd and
 //! its folder entry fsync'd before any message, so a file killed at any moment recovers to a
@@ -18,14 +20,19 @@ use std::rc::Rc;
 use std::time::{Duration, Instant, SystemTime};
 
 use driveby_wire::config::{Compression, RecordConfig};
-use driveby_wire::topics::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, Topic};
-use mcap::records::{MessageHeader, Metadata};
-use serde::Serialize;
+use driveby_wire::mcap_write::{RecordingWriter, WriteError, WriterOptions};
+use driveby_wire::topics::{self, CanFrameMsg, CanFramesMsg, Encode, Topic};
+use mcap::records::Metadata;
 
 use crate::error::RecordError;
 use crate::health::RecordCounters;
 use crate::retention::{self, Retention};
 use crate::utc::utc_stamp;
+
+/// Most frames in one `/can/frames` message.
+pub const BATCH_FRAMES: usize = 128;
+/// Longest time between a batch's first and last frame, ns.
+pub const BATCH_SPAN_NS: u64 = 100_000_000;
 
 /// How recording files are named: `PREFIX-UTC-NNN.mcap`.
 const PREFIX: &str = "driveby";
@@ -96,20 +103,40 @@ impl Seek for Counting {
 }
 
 struct OpenFile {
-    writer: mcap::Writer<Counting>,
+    writer: RecordingWriter<Counting>,
     /// The same open file, for fdatasync (the writer owns the buffered handle).
     sync: File,
-    /// Frames and messages written since the last sync.
+    /// Frames not yet written, the next `/can/frames` message.
+    batch: CanFramesMsg,
+    /// Frames and messages written since the last sync (a frame counts as a message).
     pending_frames: u64,
     pending_messages: u64,
     /// Data time of the first and the last message written since the last sync, ns.
     pending_span_ns: Option<(u64, u64)>,
     path: PathBuf,
-    channels: [Option<u16>; topics::ALL.len()],
-    sequence: u32,
     size: Rc<Cell<u64>>,
     opened: Instant,
     last_flush: Instant,
+}
+
+impl OpenFile {
+    /// Writes the pending frames as one `/can/frames` message.
+    fn write_batch(&mut self) -> Result<(), RecordError> {
+        let Some(first) = self.batch.frames.first() else {
+            return Ok(());
+        };
+        self.writer
+            .write(topics::CAN_FRAMES, first.t_ns, &self.batch)
+            .map_err(|source| RecordError::Write {
+                path: self.path.clone(),
+                source,
+            })?;
+        let n = self.batch.frames.len() as u64;
+        self.pending_frames += n;
+        self.pending_messages += n;
+        self.batch.frames.clear();
+        Ok(())
+    }
 }
 
 enum Target {
@@ -126,7 +153,6 @@ pub struct Recorder {
     open: Option<OpenFile>,
     files: Vec<PathBuf>,
     source: String,
-    buf: Vec<u8>,
     retention: Retention,
     counters: RecordCounters,
 }
@@ -161,7 +187,6 @@ impl Recorder {
             open: None,
             files: Vec::new(),
             source: source.to_owned(),
-            buf: Vec::with_capacity(1024),
             retention: Retention::default(),
             counters: RecordCounters::default(),
         }
@@ -256,24 +281,20 @@ impl Recorder {
             pos: 0,
             size: size.clone(),
         };
-        let compression = match self.opts.compression {
-            Compression::Zstd => Some(mcap::Compression::Zstd),
-            Compression::Lz4 => Some(mcap::Compression::Lz4),
-            Compression::None => None,
-        };
         let write_err = |source| RecordError::Write {
             path: path.clone(),
             source,
         };
-        let mut writer = mcap::WriteOptions::new()
-            .compression(compression)
-            .chunk_size(Some(self.opts.chunk_size_bytes))
+        // Every topic's schema and channel comes with the header.
+        let options = WriterOptions {
+            compression: self.opts.compression,
+            chunk_size: self.opts.chunk_size_bytes,
+            zstd_level: driveby_wire::mcap_write::ZSTD_LEVEL,
             // Chunks are built in memory and written whole: the file only ever grows by
             // complete records, so a kill cuts it between (or inside the last of) them.
-            .disable_seeking(true)
-            .profile("driveby")
-            .create(sink)
-            .map_err(write_err)?;
+            no_seek: true,
+        };
+        let mut writer = RecordingWriter::new(sink, options).map_err(write_err)?;
         let metadata = BTreeMap::from([
             ("started_utc".to_owned(), utc_stamp(SystemTime::now())),
             ("source".to_owned(), self.source.clone()),
@@ -285,28 +306,23 @@ impl Recorder {
                 metadata,
             })
             .map_err(write_err)?;
-        let mut channels = [None; topics::ALL.len()];
-        for (slot, topic) in topics::ALL.iter().enumerate() {
-            channels[slot] = Some(add_channel(&mut writer, topic).map_err(write_err)?);
-        }
         // Header, metadata, schemas and channels on disk, and the file in its folder, before
         // the first message: an early kill leaves a valid, empty recording.
         writer.flush().map_err(write_err)?;
-        sync.sync_data().map_err(|e| write_err(e.into()))?;
+        sync.sync_data().map_err(create_err)?;
         std::fs::rename(&part, &path).map_err(create_err)?;
-        sync_dir(&path).map_err(|e| write_err(e.into()))?;
+        sync_dir(&path).map_err(create_err)?;
         tracing::info!(path = %path.display(), "recording to a new file");
         self.files.push(path.clone());
         let now = Instant::now();
         Ok(self.open.insert(OpenFile {
             writer,
             sync,
+            batch: CanFramesMsg::default(),
             pending_frames: 0,
             pending_messages: 0,
             pending_span_ns: None,
             path,
-            channels,
-            sequence: 0,
             size,
             opened: now,
             last_flush: now,
@@ -324,60 +340,49 @@ impl Recorder {
                 .is_some_and(|i| f.opened.elapsed() >= i)
     }
 
-    /// Writes one message serialised as JSON; `t_ns` becomes its log and publish time.
-    pub fn write<T: Serialize>(
+    /// Writes one message in its topic's format; `t_ns` becomes its log and publish time. Raw
+    /// frames are batched: consecutive frames of an interface, up to [`BATCH_FRAMES`] or
+    /// [`BATCH_SPAN_NS`] apart, become one `/can/frames` message, written at the latest when
+    /// the chunk is synced.
+    pub fn write<T: Encode>(
         &mut self,
         topic: Topic,
         t_ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        let r = serde_json::to_writer(&mut buf, msg)
-            .map_err(|source| RecordError::Json {
-                topic: topic.name,
-                source,
-            })
-            .and_then(|()| self.write_raw(topic, t_ns, &buf));
-        self.buf = buf;
-        r
+        if let Some(frame) = msg.as_frame() {
+            return self.put_frame(frame);
+        }
+        self.put(topic, t_ns, |w| w.write(topic, t_ns, msg))
     }
 
-    /// Writes one already serialised message.
-    pub fn write_raw(&mut self, topic: Topic, t_ns: u64, json: &[u8]) -> Result<(), RecordError> {
+    /// Writes one message already encoded in `topic`'s format.
+    pub fn write_raw(&mut self, topic: Topic, t_ns: u64, data: &[u8]) -> Result<(), RecordError> {
+        self.put(topic, t_ns, |w| w.write_encoded(topic, t_ns, data))
+    }
+
+    /// The open file, after a rotation if one is due.
+    fn current(&mut self) -> Result<&mut OpenFile, RecordError> {
         if self.due_rotation() {
             self.close()?;
         }
-        let f = match self.open.take() {
-            Some(f) => self.open.insert(f),
-            None => self.open_next()?,
-        };
-        let slot = topics::ALL
-            .iter()
-            .position(|t| t.name == topic.name)
-            .unwrap_or(0);
-        let write_err = |source| RecordError::Write {
+        match self.open.take() {
+            Some(f) => Ok(self.open.insert(f)),
+            None => self.open_next(),
+        }
+    }
+
+    fn put(
+        &mut self,
+        topic: Topic,
+        t_ns: u64,
+        write: impl FnOnce(&mut RecordingWriter<Counting>) -> Result<(), WriteError>,
+    ) -> Result<(), RecordError> {
+        let f = self.current()?;
+        write(&mut f.writer).map_err(|source| RecordError::Write {
             path: f.path.clone(),
             source,
-        };
-        let channel_id = match f.channels[slot] {
-            Some(id) => id,
-            None => {
-                let id = add_channel(&mut f.writer, &topic).map_err(write_err)?;
-                f.channels[slot] = Some(id);
-                id
-            }
-        };
-        f.sequence = f.sequence.wrapping_add(1);
-        let header = MessageHeader {
-            channel_id,
-            sequence: f.sequence,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        f.writer
-            .write_to_known_channel(&header, json)
-            .map_err(write_err)?;
+        })?;
         let frame = u64::from(topic.name == topics::CAN_FRAMES.name);
         f.pending_messages += 1;
         f.pending_frames += frame;
@@ -385,6 +390,23 @@ impl Recorder {
         span.1 = span.1.max(t_ns);
         self.counters.messages_written += 1;
         self.counters.frames_written += frame;
+        Ok(())
+    }
+
+    fn put_frame(&mut self, frame: &CanFrameMsg) -> Result<(), RecordError> {
+        let f = self.current()?;
+        if let Some(first) = f.batch.frames.first()
+            && (first.iface != frame.iface
+                || frame.t_ns.abs_diff(first.t_ns) >= BATCH_SPAN_NS
+                || f.batch.frames.len() >= BATCH_FRAMES)
+        {
+            f.write_batch()?;
+        }
+        f.batch.frames.push(frame.clone());
+        let span = f.pending_span_ns.get_or_insert((frame.t_ns, frame.t_ns));
+        span.1 = span.1.max(frame.t_ns);
+        self.counters.messages_written += 1;
+        self.counters.frames_written += 1;
         Ok(())
     }
 
@@ -421,12 +443,15 @@ impl Recorder {
             return Ok(());
         };
         f.last_flush = Instant::now();
+        f.write_batch()?;
         let write_err = |source| RecordError::Write {
             path: f.path.clone(),
             source,
         };
         f.writer.flush().map_err(write_err)?;
-        f.sync.sync_data().map_err(|e| write_err(e.into()))?;
+        f.sync
+            .sync_data()
+            .map_err(|e| write_err(WriteError::Mcap(e.into())))?;
         self.counters.frames_durable += std::mem::take(&mut f.pending_frames);
         self.counters.messages_durable += std::mem::take(&mut f.pending_messages);
         f.pending_span_ns = None;
@@ -438,14 +463,16 @@ impl Recorder {
         let Some(mut f) = self.open.take() else {
             return Ok(());
         };
+        f.write_batch()?;
         let write_err = |source| RecordError::Write {
             path: f.path.clone(),
             source,
         };
         f.writer.finish().map_err(write_err)?;
         let mut sink = f.writer.into_inner();
-        sink.flush().map_err(|e| write_err(e.into()))?;
-        f.sync.sync_data().map_err(|e| write_err(e.into()))?;
+        let io_err = |e: std::io::Error| write_err(WriteError::Mcap(e.into()));
+        sink.flush().map_err(io_err)?;
+        f.sync.sync_data().map_err(io_err)?;
         self.counters.frames_durable += f.pending_frames;
         self.counters.messages_durable += f.pending_messages;
         Ok(())
@@ -456,12 +483,6 @@ impl Recorder {
         self.close()?;
         Ok(std::mem::take(&mut self.files))
     }
-}
-
-/// Adds `topic`'s schema and channel.
-fn add_channel(writer: &mut mcap::Writer<Counting>, topic: &Topic) -> mcap::McapResult<u16> {
-    let schema = writer.add_schema(topic.schema_name, SCHEMA_ENCODING, topic.schema.as_bytes())?;
-    writer.add_channel(schema, topic.name, MESSAGE_ENCODING, &BTreeMap::new())
 }
 
 /// Removes what a recorder killed while creating a file left (`PREFIX-*.mcap.part`: a header at

@@ -5,13 +5,15 @@
 //! that validates). Each damaged record is listed with its byte offset. A recording killed
 //! before its first flush holds no message yet but is a recording (its header reached the disk
 //! at creation): it recovers to a valid, empty file rather than an error; a file that is not
-//! MCAP at all is refused.
+//! MCAP at all is refused. Messages keep their channels: a recording made with JSON sample
+//! topics recovers with JSON sample topics. The output is written by wire's recording writer.
 
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
 use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
+use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
 
 use crate::error::RecoverError;
 
@@ -50,10 +52,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         reason: e.to_string(),
     };
     let out = File::create(output).map_err(|e| write_err(&e))?;
-    let mut writer = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .profile("driveby")
-        .create(BufWriter::new(out))
+    let mut writer = RecordingWriter::copying(BufWriter::new(out), WriterOptions::default())
         .map_err(|e| write_err(&e))?;
     let mut report = RecoverReport {
         messages: 0,
@@ -65,7 +64,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
     for item in reader {
         match item {
             Ok(McapItem::Message(message)) => {
-                writer.write(&message).map_err(|e| write_err(&e))?;
+                writer.copy(&message).map_err(|e| write_err(&e))?;
                 report.messages += 1;
             }
             Ok(McapItem::Metadata(m)) => {

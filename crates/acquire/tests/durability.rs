@@ -13,7 +13,7 @@ use std::time::Duration;
 use driveby_acquire::recorder::Recorder;
 use driveby_acquire::recover::recover;
 use driveby_acquire::retention::{self, Retention};
-use driveby_wire::topics::{self, CanFrameMsg};
+use driveby_wire::topics::{self, CanFrameMsg, CanFramesMsg, Decode};
 
 const CHILD_ENV: &str = "DRIVEBY_DURABLE_CHILD";
 const FLUSH_ENV: &str = "DRIVEBY_DURABLE_FLUSH_MS";
@@ -131,9 +131,11 @@ fn recovered_frames(path: &Path) -> Vec<u64> {
     for m in mcap::MessageStream::new(&bytes).expect("a valid recording") {
         let m = m.expect("every message of a recovered file reads");
         assert_eq!(m.channel.topic, topics::CAN_FRAMES.name);
-        let v: CanFrameMsg = serde_json::from_slice(&m.data).expect("json");
-        assert_eq!(v.t_ns, m.log_time);
-        out.push((v.t_ns - common::T0_NS) / 1_000_000);
+        let batch = CanFramesMsg::decode(&m.channel.message_encoding, &m.data).expect("frames");
+        assert_eq!(batch.frames.first().map(|f| f.t_ns), Some(m.log_time));
+        for v in batch.frames {
+            out.push((v.t_ns - common::T0_NS) / 1_000_000);
+        }
     }
     out
 }
@@ -207,7 +209,12 @@ fn killed_later_loses_only_what_came_after_the_last_sync() {
         frames.len(),
         report.stopped
     );
-    assert_eq!(report.messages as usize, frames.len());
+    // Frames are recorded in batches: the report counts messages.
+    let messages = common::topic_counts(&fixed)
+        .get(topics::CAN_FRAMES.name)
+        .copied()
+        .unwrap_or(0);
+    assert_eq!(report.messages as usize, messages);
     assert!(
         frames.len() as u64 >= durable,
         "every frame reported durable is recovered"
@@ -229,9 +236,10 @@ fn killed_later_loses_only_what_came_after_the_last_sync() {
 fn retention_deletes_the_oldest_first_and_never_the_open_file() {
     let dir = common::scratch("retention");
     let mut opts = common::recorder_options();
-    opts.rotate_size_bytes = 32 * 1024;
-    opts.chunk_size_bytes = 16 * 1024;
-    let quota = 100 * 1024;
+    // Small files: batched protobuf frames take about a third of the bytes JSON took.
+    opts.rotate_size_bytes = 8 * 1024;
+    opts.chunk_size_bytes = 4 * 1024;
+    let quota = 25 * 1024;
     let policy = Retention {
         quota_bytes: Some(quota),
         min_free_bytes: None,

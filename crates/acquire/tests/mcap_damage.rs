@@ -12,7 +12,7 @@ use std::process::Command;
 use driveby_acquire::recover::recover;
 use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_acquire::source::{FrameSource, RxKind, SourceEvent};
-use driveby_wire::topics::{CAN_FRAMES, CanFrameMsg};
+use driveby_wire::topics::{CAN_FRAMES, CanFrameMsg, Decode, JSON};
 use support::{Msg, Reference, Rng, chunks, is_subsequence, mutate, rechunk_first, replay_files};
 
 /// A scratch folder for this test process.
@@ -126,7 +126,7 @@ type Frame = (u64, u32, String);
 fn frames_of(msgs: &[Msg]) -> Vec<Frame> {
     msgs.iter()
         .filter(|(topic, _, _)| topic == CAN_FRAMES.name)
-        .filter_map(|(_, _, data)| serde_json::from_slice::<CanFrameMsg>(data).ok())
+        .filter_map(|(_, _, data)| CanFrameMsg::decode(JSON, data).ok())
         .map(|m| (m.t_ns, m.id, m.data_hex))
         .collect()
 }

@@ -9,11 +9,18 @@ use std::time::Duration;
 
 use driveby_acquire::recorder::Recorder;
 use driveby_acquire::recover::recover;
-use driveby_wire::topics;
+use driveby_wire::axle::Axle;
+use driveby_wire::mcap_read::{McapItem, McapReader, ReadOptions};
+use driveby_wire::topics::{
+    self, CanFrameMsg, CanFramesMsg, Decode, GnssFixMsg, TrailerAccelMsg, VehicleSpeedMsg,
+    descriptor,
+};
+use serde_json::json;
 
 fn python_read(path: &std::path::Path) -> serde_json::Value {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_recording.py");
-    let out = Command::new("python3").arg(script).arg(path).output();
+    let python = std::env::var("DRIVEBY_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(python).arg(script).arg(path).output();
     let out = match out {
         Ok(o) => o,
         Err(e) => panic!("python3 is needed for this test and could not run: {e}"),
@@ -39,7 +46,9 @@ fn python_mcap_reads_a_recording_and_its_topics() {
     let v = python_read(&path);
     println!("{v}");
     let count = |t: &str| v["counts"][t].as_u64().unwrap_or(0);
-    assert_eq!(count("/can/frames"), summary.counters.frames);
+    // Frames, one by one (a /can/frames message may carry a batch).
+    let python_frames = v["frames"].as_array().map_or(0, Vec::len) as u64;
+    assert_eq!(python_frames, summary.counters.frames);
     assert_eq!(count("/trailer/accel"), summary.accel_batches);
     assert_eq!(count("/gnss/fix"), summary.gnss_fixes);
     assert_eq!(count("/vehicle/speed"), summary.speed_samples);
@@ -47,8 +56,152 @@ fn python_mcap_reads_a_recording_and_its_topics() {
     assert!(count("/acquire/health") >= 2);
     assert_eq!(v["bad_log_time"], 0);
     for t in topics::ALL {
-        assert_eq!(v["encodings"][t.name][0], "json", "{}", t.name);
-        assert_eq!(v["encodings"][t.name][1], "jsonschema", "{}", t.name);
+        assert_eq!(
+            v["encodings"][t.name][0],
+            t.message_encoding(),
+            "{}",
+            t.name
+        );
+        assert_eq!(v["encodings"][t.name][1], t.schema_encoding(), "{}", t.name);
+    }
+    // The sample topics as python decoded them from the descriptor are the recording's
+    // messages as the Rust reader gives them, value for value.
+    let mut accel = Vec::new();
+    let mut frames = Vec::new();
+    let (mut gnss, mut speed) = (Vec::new(), Vec::new());
+    let reader = McapReader::open(&path, ReadOptions::default()).expect("open");
+    for item in reader {
+        let McapItem::Message(m) = item.expect("an intact recording") else {
+            continue;
+        };
+        let enc = m.channel.message_encoding.as_str();
+        if m.channel.topic == topics::TRAILER_ACCEL.name {
+            let a = TrailerAccelMsg::decode(enc, &m.data).expect("accel");
+            let bits: Vec<u32> = a
+                .samples_mps2
+                .iter()
+                .map(|&s| (s as f32).to_bits())
+                .collect();
+            accel.push(json!([
+                m.log_time,
+                a.t_ns,
+                a.axle,
+                a.node,
+                a.seq,
+                a.rate_hz.to_bits(),
+                bits
+            ]));
+        } else if m.channel.topic == topics::GNSS_FIX.name {
+            let f = GnssFixMsg::decode(enc, &m.data).expect("fix");
+            gnss.push(json!([m.log_time, f]));
+        } else if m.channel.topic == topics::VEHICLE_SPEED.name {
+            let v = VehicleSpeedMsg::decode(enc, &m.data).expect("speed");
+            speed.push(json!([m.log_time, v]));
+        } else if m.channel.topic == topics::CAN_FRAMES.name {
+            let batch = CanFramesMsg::decode(enc, &m.data).expect("frames");
+            for f in batch.frames {
+                frames.push(json!([
+                    m.log_time, f.t_ns, f.iface, f.id, f.extended, f.fd, f.data_hex
+                ]));
+            }
+        }
+    }
+    assert_eq!(accel.len() as u64, summary.accel_batches);
+    assert_eq!(v["accel"], json!(accel));
+    assert_eq!(v["frames"], json!(frames));
+    // Fixes and speed samples, times and values, and the simulated route moving forward.
+    assert_eq!(gnss.len() as u64, summary.gnss_fixes);
+    assert_eq!(v["gnss"], json!(gnss));
+    assert_eq!(v["speed"], json!(speed));
+    let times: Vec<u64> = gnss.iter().filter_map(|g| g[0].as_u64()).collect();
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "fix times increase");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The protobuf descriptor in a recording, as python's `protobuf` parses it, declares the
+/// fields of `topics::descriptor::MESSAGES`; the values python decodes with it from a known
+/// set of messages are those messages, samples rounded to float32 and nothing else.
+#[test]
+fn python_decodes_the_protobuf_sample_topics_to_what_was_written() {
+    let dir = common::scratch("protobuf");
+    let path = dir.join("known.mcap");
+    let mut rec = Recorder::single_file(&path, common::recorder_options(), "test");
+    let samples = [0.001, -0.002, 9.81, -32.768, 32.767, 1.0 / 3.0, 0.0, -1e-3];
+    let mut written_accel = Vec::new();
+    let mut written_frames = Vec::new();
+    for i in 0..50u64 {
+        let t_ns = common::T0_NS + i * 3_000_000 + i % 7;
+        let a = TrailerAccelMsg {
+            t_ns,
+            axle: if i % 2 == 0 { Axle::Front } else { Axle::Rear },
+            node: 1 + (i % 2) as u8,
+            seq: 65_530 + i * 3,
+            rate_hz: 1000.0 + i as f64 * 1e-3,
+            samples_mps2: samples.iter().map(|s| s * (1.0 + i as f64)).collect(),
+        };
+        rec.write(topics::TRAILER_ACCEL, t_ns, &a).expect("write");
+        let f = CanFrameMsg {
+            t_ns,
+            iface: "vcan0".into(),
+            id: if i % 3 == 0 {
+                0x18FE_F100
+            } else {
+                0x110 + i as u32
+            },
+            extended: i % 3 == 0,
+            fd: i % 5 == 0,
+            data_hex: (0..(i % 9))
+                .map(|k| format!("{:02x}", (k * 37 + i) % 256))
+                .collect(),
+        };
+        rec.write(topics::CAN_FRAMES, t_ns, &f).expect("write");
+        // What python must see: the samples' nearest float32, the rate's own bits.
+        let f32s: Vec<u32> = a
+            .samples_mps2
+            .iter()
+            .map(|&s| (s as f32).to_bits())
+            .collect();
+        written_accel.push(json!([
+            t_ns,
+            t_ns,
+            a.axle,
+            a.node,
+            a.seq,
+            a.rate_hz.to_bits(),
+            f32s
+        ]));
+        written_frames.push(json!([t_ns, f.iface, f.id, f.extended, f.fd, f.data_hex]));
+    }
+    rec.finish().expect("finish");
+    let v = python_read(&path);
+    assert_eq!(v["accel"], json!(written_accel));
+    // Frames come in batches: each keeps its own time; a batch's log time is its first's.
+    let frames: Vec<_> = v["frames"]
+        .as_array()
+        .expect("frames")
+        .iter()
+        .map(|f| json!(f.as_array().expect("a frame")[1..]))
+        .collect();
+    assert_eq!(frames, written_frames);
+    assert!(
+        v["frame_messages"].as_u64().is_some_and(|n| n < 50),
+        "{} messages for 50 frames",
+        v["frame_messages"]
+    );
+    assert_eq!(v["bad_log_time"], 0);
+    for (name, fields) in descriptor::MESSAGES {
+        let topic = if name == "TrailerAccel" {
+            "/trailer/accel"
+        } else {
+            "/can/frames"
+        };
+        let declared: Vec<_> = fields
+            .iter()
+            .map(|&(n, number, kind, repeated)| {
+                json!([n, number, kind as u32, if repeated { 3 } else { 1 }])
+            })
+            .collect();
+        assert_eq!(v["schemas"][topic], json!(declared), "{name}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

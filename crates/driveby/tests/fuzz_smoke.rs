@@ -40,6 +40,7 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
             files(&r.join("crates/acquire/tests/data"), &[".log"], &mut out);
         }
         "config" => files(&r.join("firmware-config"), &[".toml"], &mut out),
+        "sample_messages" => files(&r.join("fuzz/seeds/sample_messages"), &[".bin"], &mut out),
         _ => {
             files(&r.join("replay"), &[".mcap"], &mut out);
             files(&r.join("fuzz/seeds/mcap"), &[".mcap"], &mut out);
@@ -189,6 +190,11 @@ fn recover_survives_its_seeds_and_mutations() {
 #[test]
 fn mcap_source_survives_its_seeds_and_mutations() {
     run_target("mcap_source", 120);
+}
+
+#[test]
+fn sample_messages_survive_their_seeds_and_mutations() {
+    run_target("sample_messages", 3000);
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Offline input: reads an MCAP recording written in the `wire::topics` format and feeds its
-//! messages, in file order, to a [`Processor`]. The file is streamed through wire's hardened
+//! messages, in file order, to a [`Processor`]. Each message is decoded by its channel's message
+//! encoding (protobuf sample topics, JSON elsewhere and in older recordings). The file is streamed through wire's hardened
 //! reader ([`driveby_wire::mcap_read`]), never loaded whole. A damaged or truncated file is read
 //! as far as it can be (every message before the damage, and every later chunk that validates);
 //! the summary says where it was damaged and how often.
@@ -8,7 +9,9 @@ use std::io::{Cursor, Read, Seek};
 use std::path::Path;
 
 use driveby_wire::mcap_read::{McapItem, McapReadError, McapReader, ReadOptions};
-use driveby_wire::topics::{self, GnssFixMsg, SimTruthMsg, TrailerAccelMsg, VehicleSpeedMsg};
+use driveby_wire::topics::{
+    self, Decode, GnssFixMsg, JSON, SimTruthMsg, TrailerAccelMsg, VehicleSpeedMsg,
+};
 
 use crate::detector::Fix;
 use crate::error::{ProcessError, Result};
@@ -100,7 +103,12 @@ pub fn feed_reader<R: Read + Seek>(
         };
         summary.messages += 1;
         summary.last_log_time_ns = Some(msg.log_time);
-        if !feed_message(&msg.channel.topic, &msg.data, processor) {
+        if !feed_encoded(
+            &msg.channel.topic,
+            &msg.channel.message_encoding,
+            &msg.data,
+            processor,
+        ) {
             summary.bad_messages += 1;
         }
     }
@@ -109,17 +117,21 @@ pub fn feed_reader<R: Read + Seek>(
 
 /// Decodes one JSON message of `topic` and feeds it; `false` if it did not decode.
 pub fn feed_message(topic: &str, data: &[u8], processor: &mut Processor) -> bool {
+    feed_encoded(topic, JSON, data, processor)
+}
+
+/// Decodes one message of `topic`, written with `encoding`, and feeds it; `false` if it did
+/// not decode.
+pub fn feed_encoded(topic: &str, encoding: &str, data: &[u8], processor: &mut Processor) -> bool {
     match topic {
-        t if t == topics::TRAILER_ACCEL.name => {
-            match serde_json::from_slice::<TrailerAccelMsg>(data) {
-                Ok(m) => {
-                    processor.push_accel(m.axle, m.t_ns, m.rate_hz, &m.samples_mps2);
-                    true
-                }
-                Err(_) => false,
+        t if t == topics::TRAILER_ACCEL.name => match TrailerAccelMsg::decode(encoding, data) {
+            Ok(m) => {
+                processor.push_accel(m.axle, m.t_ns, m.rate_hz, &m.samples_mps2);
+                true
             }
-        }
-        t if t == topics::GNSS_FIX.name => match serde_json::from_slice::<GnssFixMsg>(data) {
+            Err(_) => false,
+        },
+        t if t == topics::GNSS_FIX.name => match GnssFixMsg::decode(encoding, data) {
             Ok(m) => {
                 processor.push_fix(&Fix {
                     t_ns: m.t_ns,
@@ -133,16 +145,14 @@ pub fn feed_message(topic: &str, data: &[u8], processor: &mut Processor) -> bool
             }
             Err(_) => false,
         },
-        t if t == topics::VEHICLE_SPEED.name => {
-            match serde_json::from_slice::<VehicleSpeedMsg>(data) {
-                Ok(m) => {
-                    processor.push_speed(m.t_ns, m.speed_mps);
-                    true
-                }
-                Err(_) => false,
+        t if t == topics::VEHICLE_SPEED.name => match VehicleSpeedMsg::decode(encoding, data) {
+            Ok(m) => {
+                processor.push_speed(m.t_ns, m.speed_mps);
+                true
             }
-        }
-        t if t == topics::SIM_TRUTH.name => match serde_json::from_slice::<SimTruthMsg>(data) {
+            Err(_) => false,
+        },
+        t if t == topics::SIM_TRUTH.name => match SimTruthMsg::decode(encoding, data) {
             Ok(m) => {
                 processor.set_truth(
                     m.t_ns,

@@ -3,8 +3,10 @@
 //! - [`can`]: the CAN codec driven by `firmware-config/driveby.dbc` (read at run time), from
 //!   raw frames to signals and to typed records, and back. Sans-io: plain functions of bytes.
 //! - [`config`]: typed, validated trailer.toml, acquire.toml and iceoryx2.toml.
-//! - [`topics`]: MCAP topic names, JSON message structs and their JSON Schemas.
+//! - [`topics`]: MCAP topic names, message structs, their encodings (protobuf for the sample
+//!   topics, JSON for the rest) and schemas.
 //! - [`mcap_read`]: the one hardened, streaming reader of MCAP recordings.
+//! - [`mcap_write`]: the one writer of MCAP recordings.
 //! - `ipc` (feature `ipc`, on by default): iceoryx2 payload types, `#[repr(C)]` and heap-free.
 //! - [`axle`]: the front/rear axle name shared by all of them.
 //!
@@ -35,6 +37,7 @@ pub mod ipc;
 #[cfg(feature = "ipc")]
 pub mod ipc_services;
 pub mod mcap_read;
+pub mod mcap_write;
 pub mod topics;
 
 /// The committed `firmware-config/driveby.dbc`, for tests and examples; deployed code reads the file.

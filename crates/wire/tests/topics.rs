@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 
 use driveby_wire::axle::Axle;
 use driveby_wire::topics::{
-    self, AcquireHealthMsg, CanFrameMsg, GnssFixMsg, NodeHealthMsg, SimCrackMsg, SimTruthMsg,
-    SpeedSource, Topic, TrailerAccelMsg, VehicleSpeedMsg,
+    self, AcquireHealthMsg, CanFrameMsg, Format, GnssFixMsg, NodeHealthMsg, SimCrackMsg,
+    SimTruthMsg, SpeedSource, Topic, TrailerAccelMsg, VehicleSpeedMsg,
 };
 use serde_json::{Value, json};
 
@@ -39,7 +39,7 @@ fn samples() -> Vec<(Topic, Vec<Value>)> {
     };
     vec![
         (
-            topics::CAN_FRAMES,
+            topics::CAN_FRAMES_JSON,
             vec![v(&CanFrameMsg {
                 t_ns: 1,
                 iface: "vcan0".into(),
@@ -50,7 +50,7 @@ fn samples() -> Vec<(Topic, Vec<Value>)> {
             })],
         ),
         (
-            topics::TRAILER_ACCEL,
+            topics::TRAILER_ACCEL_JSON,
             vec![v(&TrailerAccelMsg {
                 t_ns: 2,
                 axle: Axle::Rear,
@@ -181,16 +181,35 @@ fn topic_names_and_schema_titles() {
         ]
     );
     for t in topics::ALL {
-        let schema: Value = serde_json::from_str(t.schema).expect("schema is JSON");
-        assert_eq!(schema["title"], json!(t.schema_name));
         assert_eq!(topics::by_name(t.name), Some(t));
+    }
+    for t in json_topics() {
+        let schema: Value = serde_json::from_str(json_schema(&t)).expect("schema is JSON");
+        assert_eq!(schema["title"], json!(t.schema_name));
+    }
+}
+
+/// Every JSON form: the JSON topics and the sample topics as older recordings hold them.
+fn json_topics() -> Vec<Topic> {
+    let mut out: Vec<Topic> = topics::ALL
+        .into_iter()
+        .filter(|t| matches!(t.format, Format::Json { .. }))
+        .collect();
+    out.extend([topics::CAN_FRAMES_JSON, topics::TRAILER_ACCEL_JSON]);
+    out
+}
+
+fn json_schema(t: &Topic) -> &'static str {
+    match t.format {
+        Format::Json { schema } => schema,
+        Format::Protobuf => panic!("{} is protobuf", t.name),
     }
 }
 
 #[test]
 fn messages_match_their_schemas() {
     for (topic, msgs) in samples() {
-        let schema: Value = serde_json::from_str(topic.schema).expect("schema is JSON");
+        let schema: Value = serde_json::from_str(json_schema(&topic)).expect("schema is JSON");
         for m in &msgs {
             check(&schema, m, topic.name);
         }
@@ -204,13 +223,13 @@ fn messages_validate_with_python_jsonschema() {
         .map(|(t, valid)| {
             // Each schema must also reject a message missing its first required field.
             let mut broken = valid[0].clone();
-            let schema: Value = serde_json::from_str(t.schema).expect("schema is JSON");
+            let schema: Value = serde_json::from_str(json_schema(&t)).expect("schema is JSON");
             let first = schema["required"][0]
                 .as_str()
                 .expect("a required field")
                 .to_owned();
             broken.as_object_mut().expect("object").remove(&first);
-            json!({"name": t.name, "schema": t.schema, "valid": valid, "invalid": [broken]})
+            json!({"name": t.name, "schema": json_schema(&t), "valid": valid, "invalid": [broken]})
         })
         .collect();
     let python = std::env::var("DRIVEBY_PYTHON").unwrap_or_else(|_| "python3".to_owned());

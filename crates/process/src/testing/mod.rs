@@ -6,7 +6,6 @@
 
 pub mod publisher;
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use driveby_vbi::{
@@ -14,6 +13,7 @@ use driveby_vbi::{
 };
 use driveby_wire::axle::Axle;
 use driveby_wire::config::{BridgeEntry, BridgesConfig, TrailerConfig};
+use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
 use driveby_wire::topics::{
     self, GnssFixMsg, SimTruthMsg, SpeedSource, TrailerAccelMsg, VehicleSpeedMsg,
 };
@@ -176,7 +176,7 @@ pub fn streams(
     out
 }
 
-/// Writes messages as an MCAP recording (json messages, jsonschema schemas) to `path`.
+/// Writes messages as an MCAP recording in the `wire::topics` format to `path`.
 pub fn write_mcap(path: &Path, msgs: &[Msg]) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).expect("create mcap"));
     let mut sink = McapSink::new(file);
@@ -186,53 +186,34 @@ pub fn write_mcap(path: &Path, msgs: &[Msg]) {
     sink.finish();
 }
 
-/// An MCAP recording being written message by message (to a file or a `Cursor<Vec<u8>>`).
+/// An MCAP recording being written message by message (to a file or a `Cursor<Vec<u8>>`),
+/// through wire's recording writer, with 64 KiB chunks.
 pub struct McapSink<W: std::io::Write + std::io::Seek> {
-    writer: mcap::Writer<W>,
-    channels: BTreeMap<&'static str, u16>,
-    seq: u32,
+    writer: RecordingWriter<W>,
 }
 
 impl<W: std::io::Write + std::io::Seek> McapSink<W> {
-    /// A recording with the four `wire::topics` channels.
+    /// A recording with every `wire::topics` channel.
     pub fn new(out: W) -> Self {
-        let mut writer =
-            mcap::Writer::with_options(out, mcap::WriteOptions::new().chunk_size(Some(64 * 1024)))
-                .expect("mcap writer");
-        let mut channels = BTreeMap::new();
-        for t in [
-            topics::TRAILER_ACCEL,
-            topics::GNSS_FIX,
-            topics::VEHICLE_SPEED,
-            topics::SIM_TRUTH,
-        ] {
-            let schema = writer
-                .add_schema(t.schema_name, topics::SCHEMA_ENCODING, t.schema.as_bytes())
-                .expect("schema");
-            let ch = writer
-                .add_channel(schema, t.name, topics::MESSAGE_ENCODING, &BTreeMap::new())
-                .expect("channel");
-            channels.insert(t.name, ch);
-        }
+        let options = WriterOptions {
+            chunk_size: 64 * 1024,
+            ..WriterOptions::default()
+        };
         Self {
-            writer,
-            channels,
-            seq: 0,
+            writer: RecordingWriter::new(out, options).expect("mcap writer"),
         }
     }
 
     /// Appends one message.
     pub fn write(&mut self, m: &Msg) {
-        let header = mcap::records::MessageHeader {
-            channel_id: self.channels[m.topic().name],
-            sequence: self.seq,
-            log_time: m.t_ns(),
-            publish_time: m.t_ns(),
-        };
-        self.seq = self.seq.wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, &m.json())
-            .expect("write message");
+        let t = m.t_ns();
+        match m {
+            Msg::Accel(a) => self.writer.write(topics::TRAILER_ACCEL, t, a),
+            Msg::Gnss(g) => self.writer.write(topics::GNSS_FIX, t, g),
+            Msg::Speed(s) => self.writer.write(topics::VEHICLE_SPEED, t, s),
+            Msg::Truth(x) => self.writer.write(topics::SIM_TRUTH, t, x),
+        }
+        .expect("write message");
     }
 
     /// Writes the summary and returns the output.

@@ -23,6 +23,14 @@ pub struct CanFrameMsg {
     pub data_hex: String,
 }
 
+/// `/can/frames` as the recorder writes it: consecutive frames of one interface, in receive
+/// order (a recording made before holds one [`CanFrameMsg`] a message, read as a batch of one).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CanFramesMsg {
+    /// The frames, each with its own time; all on one interface.
+    pub frames: Vec<CanFrameMsg>,
+}
+
 /// `/trailer/accel`: consecutive samples from one axle's node.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

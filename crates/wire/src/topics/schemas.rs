@@ -1,6 +1,7 @@
 //! JSON Schemas (draft 2020-12) of the MCAP topics, as written into the recording's Schema
 //! records with encoding `jsonschema`, so that Foxglove can open a recording. They describe
-//! the structs in `messages.rs` field for field.
+//! the structs in `messages.rs` field for field. `CAN_FRAME` and `TRAILER_ACCEL` describe the
+//! JSON form of the sample topics, which recordings made before they moved to protobuf hold.
 
 /// Schema of [`super::CanFrameMsg`].
 pub const CAN_FRAME: &str = r#"{
