@@ -157,3 +157,141 @@ fn counter_going_back_restarts_the_model() {
     }
     assert!(obs.seq > 1000 + 300, "unwrapped counter stays monotonic");
 }
+
+/// Frames of 3 samples from a node `drift_ppm` fast whose frames really take `latency_ns` to
+/// arrive (plus 0-300 us of jitter), received on a host clock offset by `host_offset_ns(i)`
+/// at frame `i`. Per frame: the reconstructed time of its first sample minus the true one on
+/// the host clock, ns.
+fn errors(
+    cfg: ClockConfig,
+    frames: usize,
+    drift_ppm: f64,
+    latency_ns: f64,
+    seed: u64,
+    host_offset_ns: impl Fn(usize) -> f64,
+) -> (NodeClock, Vec<f64>) {
+    let mut clock = NodeClock::new(cfg);
+    let mut rng = Rng(seed);
+    let period_ns = 1e6 / (1.0 + drift_ppm * 1e-6);
+    let t0_ns = 1.7e18;
+    let mut out = Vec::with_capacity(frames);
+    for i in 0..frames {
+        let k = 3 * i as u64;
+        let sample_t = |k: u64| t0_ns + k as f64 * period_ns + host_offset_ns(i);
+        let t_rx = sample_t(k + 2) + latency_ns + rng.next_f64() * 300e3;
+        let obs = clock.observe(k as u16, 3, t_rx as u64);
+        let t = clock.sample_t_ns(obs.seq).expect("clock has data") as f64;
+        out.push(t - sample_t(k));
+    }
+    (clock, out)
+}
+
+fn max_abs(e: &[f64]) -> f64 {
+    e.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// A host clock that steps 20 ms forward (NTP) moves the model after STEP_BLOCKS (3) blocks
+/// of 32 frames that are all equally late, and no sooner: the first block after the step is
+/// still on the old line (20 ms off the stepped clock), from the fifth on it is within 50 us
+/// again. A backlog after a 20 ms stall that drains within one block (the delay shrinking
+/// 1 ms a frame) never moves it.
+#[test]
+fn a_host_clock_step_moves_the_model_and_a_backlog_does_not() {
+    let cfg = ClockConfig::default();
+    let step_at = 3000;
+    let (_, e) = errors(cfg, 6000, 50.0, cfg.latency_ns as f64, 11, |i| {
+        if i >= step_at { 20e6 } else { 0.0 }
+    });
+    let block = cfg.block_frames;
+    assert!(max_abs(&e[1000..step_at]) < 50e3, "before the step");
+    let first_block = &e[step_at..step_at + block];
+    assert!(
+        first_block.iter().all(|x| (x + 20e6).abs() < 1e6),
+        "one late block does not move the model: {:?}",
+        &first_block[..4]
+    );
+    let settled = step_at + 5 * block;
+    assert!(
+        max_abs(&e[settled..]) < 50e3,
+        "after the step: {}",
+        max_abs(&e[settled..])
+    );
+
+    // A stall: frames 3000.. are held and then delivered late, 20 ms at first and 1 ms less
+    // with each frame, so the delay is gone after 20 frames, inside one block.
+    let mut clock = NodeClock::new(cfg);
+    let mut rng = Rng(12);
+    let mut worst: f64 = 0.0;
+    for i in 0..6000usize {
+        let k = 3 * i as u64;
+        let sample_t = |k: u64| 1.7e18 + k as f64 * 1e6;
+        let backlog = if i >= step_at {
+            (20e6 - 1e6 * (i - step_at) as f64).max(0.0)
+        } else {
+            0.0
+        };
+        let t_rx = sample_t(k + 2) + cfg.latency_ns as f64 + rng.next_f64() * 300e3 + backlog;
+        let obs = clock.observe(k as u16, 3, t_rx as u64);
+        if i >= 1000 {
+            let t = clock.sample_t_ns(obs.seq).expect("data") as f64;
+            worst = worst.max((t - sample_t(k)).abs());
+        }
+    }
+    assert!(worst < 50e3, "a backlog moved the model: {worst} ns");
+}
+
+/// Drift within `max_drift_ppm` is tracked (rate within 5 ppm of the truth); drift beyond it
+/// is clamped at the bound exactly, and the model then stays under the frames by resetting
+/// its offset, so the time error stays below one fitting window's worth of excess drift.
+#[test]
+fn drift_beyond_the_clamp_is_held_at_the_bound() {
+    let cfg = ClockConfig::default();
+    let (clock, e) = errors(cfg, 20_000, 200.0, cfg.latency_ns as f64, 21, |_| 0.0);
+    let true_rate = 1000.0 * (1.0 + 200e-6);
+    assert!(
+        // Measured 1.4 ppm.
+        (clock.rate_hz() / true_rate - 1.0).abs() < 5e-6,
+        "{} vs {true_rate}",
+        clock.rate_hz()
+    );
+    assert!(max_abs(&e[2000..]) < 50e3);
+
+    for drift in [600.0, -600.0] {
+        let (clock, e) = errors(cfg, 20_000, drift, cfg.latency_ns as f64, 22, |_| 0.0);
+        let bound = 1e3 / (1.0 - drift.signum() * cfg.max_drift_ppm * 1e-6);
+        assert!(
+            (clock.rate_hz() - bound).abs() < 1e-9,
+            "{drift} ppm: rate {} vs the clamp's {bound}",
+            clock.rate_hz()
+        );
+        // 300 ppm of excess over the 32 x 32 x 3 ms window is 0.9 ms at most.
+        let worst = max_abs(&e[2000..]);
+        eprintln!("{drift} ppm: worst error {worst:.0} ns with the rate clamped");
+        assert!(worst < 1.0e6, "{drift} ppm: {worst} ns");
+    }
+}
+
+/// Two nodes with unequal latency (150 us and 400 us), each configured with its own: both
+/// reconstruct the true sample times within 50 us, so their streams line up. A node whose
+/// real latency is 250 us more than configured is late by exactly that (the latency is not
+/// observable from timestamps), which is why it is configured per node.
+#[test]
+fn unequal_per_node_latency_is_removed_by_each_nodes_own_setting() {
+    for (latency, seed) in [(150_000u64, 31), (400_000, 32)] {
+        let cfg = ClockConfig {
+            latency_ns: latency,
+            ..ClockConfig::default()
+        };
+        let (_, e) = errors(cfg, 5000, 80.0, latency as f64, seed, |_| 0.0);
+        assert!(
+            max_abs(&e[1000..]) < 50e3,
+            "{latency} ns: {}",
+            max_abs(&e[1000..])
+        );
+    }
+    let cfg = ClockConfig::default();
+    let (_, e) = errors(cfg, 5000, 80.0, cfg.latency_ns as f64 + 250e3, 33, |_| 0.0);
+    let tail = &e[1000..];
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!((mean - 250e3).abs() < 50e3, "mean error {mean} ns");
+}
