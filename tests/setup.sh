@@ -7,7 +7,9 @@
 #   requirements are installed into it with pip;
 # - the Debian packages of the vcan hardware-in-loop stage and the systemd check (a kernel to
 #   boot under qemu, a busybox initramfs, can-utils, systemd-analyze), with apt-get as root (or
-#   through sudo).
+#   through sudo);
+# - chromium and chromium-driver (Debian) and playwright-core (npm, tests/web/package.json) in
+#   target/web-node for the dashboard's browser test.
 #
 # Sourced (tests/run.sh does this), it leaves the chosen interpreter first on PATH as python3
 # and in DRIVEBY_PYTHON, so every test and script that runs python3 gets the references.
@@ -25,8 +27,10 @@ _driveby_setup() {
     # Debian packages: the HIL VM (a Debian kernel under qemu with a busybox initramfs),
     # can-utils for the vcan scenarios, kmod, systemd-analyze; python3-venv where python3 is
     # Debian's own and cannot make a virtual environment without it.
-    local wanted=(qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils kmod systemd nats-server postgresql)
+    local wanted=(qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils kmod systemd nats-server postgresql chromium chromium-driver)
     if ! python3 -c 'import ensurepip' 2>/dev/null; then wanted+=(python3-venv); fi
+    # node and npm for the dashboard's browser test, from Debian where none is installed.
+    if ! command -v npm >/dev/null; then wanted+=(nodejs npm); fi
     local missing=() p
     if ! command -v dpkg-query >/dev/null; then
         echo "==> not a Debian system: install by hand the equivalents of ${wanted[*]}"
@@ -84,6 +88,19 @@ if bad:
         }
         python="$venv/bin/python3"
     fi
+    # The dashboard's browser test: playwright-core at the version pinned in
+    # tests/web/package.json, in target/web-node (it drives Debian's chromium, never a
+    # browser build of its own).
+    local web="$repo/target/web-node" pinned found
+    pinned=$(sed -n 's/.*"playwright-core": *"\([^"]*\)".*/\1/p' "$repo/tests/web/package.json")
+    found=$(node -p "require('$web/node_modules/playwright-core/package.json').version" 2>/dev/null || true)
+    if [ "$found" != "$pinned" ]; then
+        echo "==> installing playwright-core $pinned into $web"
+        mkdir -p "$web" && cp "$repo/tests/web/package.json" "$web/package.json" || return 1
+        npm install --prefix "$web" --no-audit --no-fund --silent >/dev/null || return 1
+    fi
+    export DRIVEBY_WEB_NODE_MODULES="$web/node_modules"
+
     echo "==> Python references: $python"
     if [ "$python" != "$(command -v python3)" ]; then
         PATH="$(dirname "$python"):$PATH"
