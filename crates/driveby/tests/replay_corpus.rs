@@ -359,6 +359,10 @@ fn check_alarm(a: &Alarm) -> Vec<String> {
         a.crossings, a.sliding, a.false_alarm_rate
     );
     std::fs::write(&config, text).expect("write process.toml");
+    // process.toml's bridges and trailer files are beside it, as for `driveby process`.
+    for f in ["bridges.toml", "trailer.toml"] {
+        std::fs::copy(root().join("firmware-config").join(f), dir.join(f)).expect("copy config");
+    }
     let mut failures = Vec::new();
     let cases = a.alarms.iter().map(|f| (f, true));
     for (file, want) in cases.chain(a.quiet.iter().map(|f| (f, false))) {
