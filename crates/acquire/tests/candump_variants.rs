@@ -173,3 +173,99 @@ fn python_can_reads_the_same_frames() {
         Err(LineError::BadId(_))
     ));
 }
+
+/// CAN FD, remote and out-of-order lines, value by value: an FD frame keeps its id, its bytes
+/// and its FD flag whatever the flags nibble; a length that is no CAN FD length, a remote
+/// frame with data and classic data over 8 bytes are bad data; a remote
+/// request keeps its DLC; and lines whose times go backwards are delivered in file order with
+/// their own times (the log is what the bus gave; ordering is not the reader's to invent).
+#[test]
+fn fd_remote_and_out_of_order_lines_value_by_value() {
+    let data = |line: &str| match parse_line(line.as_bytes()) {
+        Ok(r) => match r.frame {
+            LoggedFrame::Data(f) => Ok((r.t_ns, f.id, f.extended, f.fd, f.data().to_vec())),
+            other => panic!("{line}: {other:?}"),
+        },
+        Err(e) => Err(e),
+    };
+    let twelve: Vec<u8> = (0..12).collect();
+    for flags in ["0", "1", "3", "F"] {
+        let line = format!("(1.500000001) can0 1A2##{flags}000102030405060708090A0B");
+        assert_eq!(
+            data(&line),
+            Ok((1_500_000_001, 0x1A2, false, true, twelve.clone())),
+            "{line}"
+        );
+    }
+    assert_eq!(
+        data("(2.000000) can1 18FEF100##1").map(|d| (d.1, d.2, d.3, d.4.len())),
+        Ok((0x18FE_F100, true, true, 0))
+    );
+    for bad in [
+        // 9 bytes: CAN FD has 0-8, 12, 16, 20, 24, 32, 48, 64.
+        "(1.0) can0 118##1000102030405060708",
+        // 65 bytes.
+        &format!("(1.0) can0 118##1{}", "00".repeat(65)),
+        // Classic frames carry at most 8 bytes.
+        "(1.0) can0 118#000102030405060708",
+        // Half a byte.
+        "(1.0) can0 118#001",
+    ] {
+        assert!(
+            matches!(parse_line(bad.as_bytes()), Err(LineError::BadData(_))),
+            "{bad}: {:?}",
+            parse_line(bad.as_bytes())
+        );
+    }
+    let remote = |line: &str| parse_line(line.as_bytes()).map(|r| r.frame);
+    assert_eq!(
+        remote("(1.0) can0 123#R"),
+        Ok(LoggedFrame::Remote {
+            id: 0x123,
+            extended: false,
+            dlc: 0
+        })
+    );
+    assert_eq!(
+        remote("(1.0) can0 00000123#R8"),
+        Ok(LoggedFrame::Remote {
+            id: 0x123,
+            extended: true,
+            dlc: 8
+        })
+    );
+    for bad in ["(1.0) can0 123#R00", "(1.0) can0 123#RG"] {
+        assert!(
+            matches!(remote(bad), Err(LineError::BadData(_))),
+            "{bad}: {:?}",
+            remote(bad)
+        );
+    }
+
+    let dir = common::scratch("candump-order");
+    let path = dir.join("bus.log");
+    let lines = [
+        "(1700000000.300000) can0 110#01",
+        "(1700000000.100000) can0 110#02",
+        "(1700000000.200000) can0 110#03",
+        "(1700000000.200000) can0 110#04",
+    ];
+    std::fs::write(&path, lines.join("\n") + "\n").expect("write");
+    let mut src = CandumpSource::open(&path).expect("opens");
+    let mut got = Vec::new();
+    while let Some(ev) = src.next_event().expect("readable") {
+        match ev {
+            SourceEvent::Frame(rx) => match rx.kind {
+                RxKind::Data(f) => got.push((rx.t_ns, f.data()[0])),
+                other => panic!("{other:?}"),
+            },
+            other => panic!("{other:?}"),
+        }
+    }
+    let t = |ms: u64| 1_700_000_000_000_000_000 + ms * 1_000_000;
+    assert_eq!(
+        got,
+        vec![(t(300), 1), (t(100), 2), (t(200), 3), (t(200), 4)]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
