@@ -657,3 +657,94 @@ fn the_processor_finds_every_crossing_with_noisy_gnss() {
     }
     println!("worst window shift {worst_shift_s:.3} s");
 }
+
+/// Unusable numbers in the streams cost only their own message: accel batches whose rate is
+/// NaN, zero, negative or infinite are refused, a fix with a NaN position counts as a poor fix,
+/// a fix with a NaN speed keeps its position, a NaN or negative speed sample is ignored; the
+/// crossing's report is the clean one's, value for value.
+#[test]
+fn nan_and_zero_rates_and_speeds_cost_only_their_message() {
+    use driveby_process::processor::{Output, Processor};
+    use driveby_process::recording::feed_message;
+    use driveby_wire::config::ProcessConfig;
+    use support::{Msg, Run, T0_NS, simulate, streams};
+
+    let bridge = demo_bridge();
+    let trailer = TrailerConfig::default();
+    let cfg = ProcessConfig::default();
+    let run = Run::default();
+    let clean = streams(&simulate(&run), &run, &bridge, &trailer, T0_NS);
+    let report = |msgs: &[Msg]| {
+        let mut p = Processor::new(std::slice::from_ref(&bridge), &trailer, &cfg);
+        for m in msgs {
+            feed_message(m.topic().name, &m.json(), &mut p);
+        }
+        p.finish();
+        let mut r: Vec<_> = p
+            .take_outputs()
+            .into_iter()
+            .filter_map(|o| match o {
+                Output::Report(r) => Some(*r),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(r.len(), 1, "{r:#?}");
+        r.remove(0)
+    };
+    let want = report(&clean);
+    assert!(want.complete);
+    let mut dirty = Vec::new();
+    let (mut bad_batches, mut bad_fixes, mut bad_speeds) = (0, 0, 0);
+    for (i, m) in clean.iter().enumerate() {
+        dirty.push(m.clone());
+        match m {
+            Msg::Accel(a) if i % 7 == 0 => {
+                for rate in [f64::NAN, 0.0, -1000.0, f64::INFINITY] {
+                    let mut b = a.clone();
+                    b.rate_hz = rate;
+                    b.samples_mps2.iter_mut().for_each(|x| *x = 100.0);
+                    dirty.push(Msg::Accel(b));
+                    bad_batches += 1;
+                }
+            }
+            Msg::Gnss(f) => {
+                let mut nan_pos = f.clone();
+                nan_pos.t_ns += 1;
+                nan_pos.lat_deg = f64::NAN;
+                let mut nan_speed = f.clone();
+                nan_speed.t_ns += 2;
+                nan_speed.speed_mps = f64::NAN;
+                dirty.push(Msg::Gnss(nan_pos));
+                dirty.push(Msg::Gnss(nan_speed));
+                bad_fixes += 2;
+            }
+            Msg::Speed(v) => {
+                for s in [f64::NAN, -3.0] {
+                    let mut w = v.clone();
+                    w.t_ns += 1;
+                    w.speed_mps = s;
+                    dirty.push(Msg::Speed(w));
+                    bad_speeds += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    eprintln!("{bad_batches} bad batches, {bad_fixes} bad fixes, {bad_speeds} bad speeds");
+    assert!(bad_batches >= 20 && bad_fixes >= 20 && bad_speeds >= 20);
+    let got = report(&dirty);
+    assert_eq!(
+        (got.complete, got.t_enter_ns, got.t_exit_ns, got.samples),
+        (want.complete, want.t_enter_ns, want.t_exit_ns, want.samples)
+    );
+    assert_eq!(
+        (got.window_start_ns, got.window_end_ns),
+        (want.window_start_ns, want.window_end_ns)
+    );
+    assert_eq!(
+        (got.peak_freq_hz, got.peak_psd),
+        (want.peak_freq_hz, want.peak_psd)
+    );
+    assert_eq!(got.band_power, want.band_power);
+    assert_eq!(got.speed_mps, want.speed_mps);
+}
