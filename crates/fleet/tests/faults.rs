@@ -1,6 +1,6 @@
 //! Faults of the back office against real servers, each counting every report end to end
 //! (nothing lost, nothing doubled): an ingest worker process killed (SIGKILL) in the middle of
-//! its batches and another started; PostgreSQL restarted (pg_ctl restart) while two workers
+//! a batch's transaction and another started; PostgreSQL restarted (pg_ctl restart) while two workers
 //! ingest. (A killed NATS node and a trailer's link down are in pipeline.rs.)
 
 mod common;
@@ -147,27 +147,47 @@ async fn a_worker_process_killed_mid_batch_loses_and_doubles_nothing() {
     let pg = Postgres::start("kill-worker");
     let dir = TempDir::new("kill-worker");
     let want = fill(dir.path(), &trailers, 150);
+    // The test holds a lock that a batch's queue insert waits for, so the worker dies with its
+    // first batch's crossings inserted but not committed.
+    let mut client = driveby_fleet::pg::connect(&pg.conn_str())
+        .await
+        .expect("postgres");
+    driveby_fleet::pg::migrate(&mut client)
+        .await
+        .expect("migrate");
+    let mut holder = driveby_fleet::pg::connect(&pg.conn_str())
+        .await
+        .expect("postgres");
+    let lock = holder.transaction().await.expect("transaction");
+    lock.batch_execute("LOCK TABLE evaluation_queue IN SHARE ROW EXCLUSIVE MODE")
+        .await
+        .expect("lock");
     let mut first = worker_child(&cluster, &pg);
     let (stop_tx, stop_rx) = watch::channel(false);
     let uplinks: Vec<_> = trailers
         .iter()
         .map(|t| spawn_uplink(uplink_config(&cluster, dir.path(), t), stop_rx.clone()))
         .collect();
-    let client = driveby_fleet::pg::connect(&pg.conn_str())
-        .await
-        .expect("postgres");
-    // Killed once it has stored some of its batches, with most still to come.
-    wait_for("the first worker's first batches", LIMIT, || async {
-        (fleet_count(&client).await >= 20).then_some(())
+    wait_for("a batch waiting in its transaction", LIMIT, || async {
+        let waiting: i64 = client
+            .query_one(
+                "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock'
+                 AND query LIKE 'INSERT INTO evaluation_queue%'",
+                &[],
+            )
+            .await
+            .ok()?
+            .get(0);
+        (waiting > 0).then_some(())
     })
     .await;
+    let at_kill = fleet_count(&client).await;
     first.kill().expect("SIGKILL the worker");
     first.wait().expect("reaped");
-    let at_kill = fleet_count(&client).await;
-    assert!(
-        at_kill < want.len() as i64,
-        "killed before the end: {at_kill}"
-    );
+    lock.commit().await.expect("release the lock");
+    assert_eq!(at_kill, 0, "the first batch was not committed");
+    // Its uncommitted batch is gone with it; its messages come back after the ack wait.
+    assert_eq!(fleet_count(&client).await, at_kill);
     let mut second = worker_child(&cluster, &pg);
     wait_all(&client, &want).await;
     second.kill().expect("stop the second worker");

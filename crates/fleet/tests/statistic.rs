@@ -82,3 +82,25 @@ fn a_damped_bridge_is_found_more_often_by_more_trailers() {
     assert!(rates[1] > rates[0] + 8, "{rates:?}");
     assert!(rates[2] >= 48 && rates[2] > rates[1] + 15, "{rates:?}");
 }
+
+/// The cost of one trailer's p-value at the shipped sizes (50 / 20, 9 999 splits), for
+/// BENCHMARKS.md: `cargo test -p driveby-fleet --release --test statistic -- --ignored
+/// --nocapture`.
+#[test]
+#[ignore = "a measurement, run in release"]
+fn cost_of_one_trailer_p_value_at_the_shipped_sizes() {
+    let c = StatConfig::default();
+    let mut rng = Rng::new(5);
+    let h = history(&mut rng, 0, c.baseline, c.sliding, 0.0, 1.0);
+    let runs = 5;
+    let start = std::time::Instant::now();
+    for i in 0..runs {
+        let s = trailer_stat(&format!("cost/{i}"), &h, &c);
+        assert!(s.p_value.is_some());
+    }
+    let per = start.elapsed().as_secs_f64() / runs as f64;
+    eprintln!(
+        "one trailer's p-value, 50 / 20, 9 999 splits: {:.1} ms",
+        per * 1e3
+    );
+}
