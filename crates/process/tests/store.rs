@@ -1,5 +1,7 @@
-//! Results store: migrations from an older schema keep data, WAL journal, and a writer killed
-//! with SIGKILL mid-write leaves a consistent database with every committed crossing.
+//! Results store: migrations from an older schema keep data (among them a frozen database
+//! made with the first release's schema, version 2), a migration killed half-way is redone on
+//! the next start, WAL journal, and a writer killed with SIGKILL mid-write leaves a consistent
+//! database with every committed crossing.
 
 mod support;
 
@@ -194,5 +196,194 @@ fn database_survives_kill_9_mid_write() {
         h.iter()
             .all(|row| row.flags.is_some() && row.peak_psd.is_some())
     );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `data/store_v2.sqlite` was made once, outside this code, by running the version 1 and 2
+/// migration SQL of the first release (taken from git history) with python's sqlite3 and
+/// inserting four crossings by hand: two of them the same crossing stored twice (ids 1 and 3,
+/// the duplicate earlier versions allowed), each with indicators, quality and change rows,
+/// a stopped crossing of another bridge with quality only, and one baseline.
+fn frozen_v2(dir: &std::path::Path) -> std::path::PathBuf {
+    let frozen = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/store_v2.sqlite");
+    let path = dir.join("v2.sqlite");
+    std::fs::copy(frozen, &path).expect("copy the frozen database");
+    path
+}
+
+fn rows(path: &std::path::Path, sql: &str) -> Vec<Vec<rusqlite::types::Value>> {
+    let c = rusqlite::Connection::open(path).expect("open");
+    let mut stmt = c.prepare(sql).expect(sql);
+    let n = stmt.column_count();
+    stmt.query_map([], |r| (0..n).map(|i| r.get(i)).collect())
+        .expect(sql)
+        .collect::<Result<_, _>>()
+        .expect(sql)
+}
+
+/// What the frozen database must hold after migrating to the current version: every row but
+/// the duplicate's (id 3), values untouched, the old change rows under their new name and the
+/// baseline's statistics under theirs.
+fn assert_migrated_v2(path: &std::path::Path) {
+    use rusqlite::types::Value::{Integer as I, Null, Real as R, Text as T};
+    let t = |s: &str| T(s.into());
+    let version: i64 = rusqlite::Connection::open(path)
+        .expect("open")
+        .pragma_query_value(None, "user_version", |r| r.get(0))
+        .expect("version");
+    assert_eq!(version, schema::current_version());
+    assert_eq!(
+        rows(
+            path,
+            "SELECT id, bridge_id, t_enter_ns, t_exit_ns, outcome, complete, direction, \
+             speed_mps, lag_s, samples, truth_damping, report_json FROM crossings ORDER BY id"
+        ),
+        vec![
+            vec![
+                I(1),
+                t("demo-15m"),
+                I(6_000_000_000),
+                I(7_500_000_000),
+                t("complete"),
+                I(1),
+                I(1),
+                R(20.0),
+                R(0.1),
+                I(3000),
+                R(0.02),
+                t(r#"{"bridge_id":"demo-15m","v":1}"#)
+            ],
+            vec![
+                I(2),
+                t("demo-15m"),
+                I(9_000_000_000),
+                I(10_400_000_000),
+                t("complete"),
+                I(1),
+                I(-1),
+                R(21.5),
+                Null,
+                I(2900),
+                Null,
+                t(r#"{"bridge_id":"demo-15m","v":2}"#)
+            ],
+            vec![
+                I(4),
+                t("other"),
+                I(6_000_000_000),
+                I(7_000_000_000),
+                t("stopped"),
+                I(0),
+                I(1),
+                R(3.0),
+                Null,
+                I(0),
+                Null,
+                t(r#"{"bridge_id":"other","v":4}"#)
+            ],
+        ]
+    );
+    assert_eq!(
+        rows(
+            path,
+            "SELECT crossing_id, peak_freq_hz, peak_psd FROM indicators ORDER BY 1"
+        ),
+        vec![
+            vec![I(1), R(5.6 + 1.0 / 100.0), R(1e-3 * 1.0)],
+            vec![I(2), R(5.6 + 2.0 / 100.0), R(1e-3 * 2.0)]
+        ]
+    );
+    assert_eq!(
+        rows(
+            path,
+            "SELECT crossing_id, flags, gnss_poor_fixes FROM quality ORDER BY 1"
+        ),
+        vec![
+            vec![I(1), t("[]"), I(0)],
+            vec![I(2), t("[]"), I(0)],
+            vec![I(4), t(r#"["stopped"]"#), I(2)],
+        ]
+    );
+    assert_eq!(
+        rows(
+            path,
+            "SELECT crossing_id, value_log10, z FROM change_log10_peak ORDER BY 1"
+        ),
+        vec![
+            vec![I(1), R(-3.0 + 1.0 / 10.0), R(0.5)],
+            vec![I(2), R(-3.0 + 2.0 / 10.0), R(1.0)]
+        ]
+    );
+    assert!(rows(path, "SELECT * FROM change").is_empty());
+    assert!(rows(path, "SELECT * FROM damping").is_empty());
+    assert_eq!(
+        rows(
+            path,
+            "SELECT bridge_id, n, mean, std, indicator FROM baselines"
+        ),
+        vec![vec![t("demo-15m"), I(12), R(-3.1), R(0.05), Null]]
+    );
+}
+
+#[test]
+fn a_frozen_version_2_database_migrates_with_its_rows() {
+    let dir = scratch("store-frozen");
+    let path = frozen_v2(&dir);
+    let before: i64 = rusqlite::Connection::open(&path)
+        .expect("open")
+        .pragma_query_value(None, "user_version", |r| r.get(0))
+        .expect("version");
+    assert_eq!(before, 2, "the frozen file is version 2");
+    let store = Store::open(&path).expect("migrates");
+    assert!(store.integrity_ok().expect("check"));
+    drop(store);
+    assert_migrated_v2(&path);
+    // A second start finds nothing to do and changes nothing.
+    drop(Store::open(&path).expect("reopens"));
+    assert_migrated_v2(&path);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A process killed in the middle of migration 3 (its first two statements run inside the
+/// migration's transaction, then SIGKILL) leaves the database at version 2, and the next
+/// start migrates it as if nothing had happened. The half migration is run by python's
+/// sqlite3 in a child that says when it is half-way, so the kill lands there, not by timing.
+#[test]
+fn a_migration_killed_half_way_is_redone_on_the_next_start() {
+    use std::io::{BufRead, BufReader};
+    let dir = scratch("store-half-migrated");
+    let path = frozen_v2(&dir);
+    let python = std::env::var("DRIVEBY_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = "import sqlite3, sys\n\
+        c = sqlite3.connect(sys.argv[1], isolation_level=None)\n\
+        c.execute('BEGIN')\n\
+        c.execute('ALTER TABLE change RENAME TO change_log10_peak')\n\
+        c.execute('CREATE TABLE damping (crossing_id INTEGER PRIMARY KEY)')\n\
+        print('half-way', flush=True)\n\
+        sys.stdin.read()\n";
+    let mut child = std::process::Command::new(&python)
+        .args(["-c", script])
+        .arg(&path)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run `{python}`: {e}"));
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("read");
+    assert_eq!(line.trim(), "half-way");
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    let store = Store::open(&path).expect("migrates after the crash");
+    assert!(store.integrity_ok().expect("check"));
+    drop(store);
+    assert_migrated_v2(&path);
+    // The damping table is migration 3's, not the killed one's.
+    let cols = rows(
+        &path,
+        "SELECT name FROM pragma_table_info('damping') ORDER BY cid",
+    );
+    assert_eq!(cols.len(), 6, "{cols:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
