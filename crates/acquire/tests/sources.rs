@@ -171,3 +171,90 @@ fn socketcan_reports_a_missing_can_stack_or_interface_clearly() {
     assert!(err.contains("driveby-none0"));
     assert!(err.contains("no SocketCAN support") || err.contains("cannot open CAN interface"));
 }
+
+/// A scenario's `[gnss]` errors reach the frames: no fix (and no satellites) exactly while the
+/// front trailer axle is inside the dropout, the CCVS wheel speed reads 4 % over the GNSS
+/// speed, and the positions scatter about the route by the seeded error (none without it).
+#[test]
+fn simulated_gnss_carries_the_scenarios_errors() {
+    let bridge = BridgesConfig::default().bridges[0].clone();
+    let antenna_m = driveby_wire::config::TrailerConfig::default()
+        .gnss_antenna
+        .forward_m;
+    let run = |gnss: driveby_vbi::GnssErrorConfig| {
+        let mut scenario = common::short_scenario(5);
+        scenario.gnss = gnss;
+        let crossing = driveby_acquire::source::sim::SimCrossing {
+            scenario,
+            road_csv: None,
+        };
+        let mut src =
+            driveby_acquire::source::sim::SimSource::new(vec![crossing], common::sim_settings(0.0))
+                .expect("sim source");
+        let codec = common::codec();
+        // Per 100 ms: (along, left) of the position, fix type, GNSS speed, wheel speed.
+        let (mut pos, mut vel, mut wheel) = (Vec::new(), Vec::new(), Vec::new());
+        while let Some(ev) = src.next_event().expect("sim runs") {
+            let SourceEvent::Frame(rx) = ev else { continue };
+            let RxKind::Data(f) = rx.kind else { continue };
+            match codec.decode(f.id, f.extended, f.data()).expect("decodes") {
+                Some(driveby_wire::can::Record::GnssPosition(p)) => {
+                    let d = bridge.position(driveby_wire::config::LatLon {
+                        lat_deg: p.lat_deg,
+                        lon_deg: p.lon_deg,
+                    });
+                    pos.push((d.along_m, d.left_m));
+                }
+                Some(driveby_wire::can::Record::GnssVelocity(v)) => {
+                    vel.push((v.fix, v.satellites, v.speed_mps))
+                }
+                Some(driveby_wire::can::Record::WheelSpeed(w)) => {
+                    wheel.push(w.speed_mps.expect("speed"))
+                }
+                _ => {}
+            }
+        }
+        (pos, vel, wheel)
+    };
+    let (exact_pos, exact_vel, _) = run(driveby_vbi::GnssErrorConfig::default());
+    assert!(exact_vel.iter().all(|v| v.0 == 3));
+    let cfg = driveby_vbi::GnssErrorConfig {
+        dropouts_m: vec![[0.0, 15.0]],
+        wheel_speed_bias: 0.04,
+        ..driveby_vbi::GnssErrorConfig::consumer()
+    };
+    let (pos, vel, wheel) = run(cfg.clone());
+    assert_eq!(pos.len(), exact_pos.len());
+    let mut dropped = 0;
+    for (k, ((p, e), v)) in pos.iter().zip(&exact_pos).zip(&vel).enumerate() {
+        // The exact fix's along is the antenna's: the front axle is `antenna_m` behind it.
+        let front = e.0 - antenna_m;
+        let inside = (0.0..15.0).contains(&front);
+        // At the dropout's edges the 1 cm of the DBC's position resolution may decide.
+        if (front - 0.0).abs() > 0.05 && (front - 15.0).abs() > 0.05 {
+            assert_eq!(v.0 == 0, inside, "fix {k} at {front} m: {v:?}");
+            assert_eq!(v.1 == 0, inside, "fix {k}");
+        }
+        dropped += usize::from(v.0 == 0);
+        let err = (p.0 - e.0).hypot(p.1 - e.1);
+        assert!(err < 5.0 * cfg.sigma_m, "fix {k}: {err} m off");
+    }
+    assert!(dropped >= 5, "{dropped} no-fix frames");
+    let spread = (pos
+        .iter()
+        .zip(&exact_pos)
+        .map(|(p, e)| (p.1 - e.1).powi(2))
+        .sum::<f64>()
+        / pos.len() as f64)
+        .sqrt();
+    assert!(
+        spread > 0.2,
+        "positions carry an error: {spread} m rms across"
+    );
+    for (w, v) in wheel.iter().zip(&vel) {
+        if v.2 > 1.0 {
+            // The DBC's speed resolutions (1/256 km/h for CCVS, 0.01 m/s for the GNSS).
+            assert!((w / v.2 - 1.04).abs() < 2e-3, "wheel {w} vs GNSS {}", v.2);
+        }
+    }
+}

@@ -8,13 +8,16 @@
 //! position x along the route maps to the antenna at `x + gnss_antenna.forward_m` on the
 //! straight line through the first bridge of bridges.toml.
 //!
+//! A scenario's `[gnss]` errors (seeded position wander and jitter, course error, dropouts as
+//! no-fix frames, a biased wheel speed) are applied to those frames; by default they are exact.
+//!
 //! Every crossing runs on past the bridge for at least [`run_on_s`], so that the processor sees
 //! the rear axle leave and receives its whole analysis window, even for the last crossing of
 //! a run (after which the source ends).
 
 use std::collections::VecDeque;
 
-use driveby_vbi::Scenario;
+use driveby_vbi::{GnssErrors, Scenario};
 use driveby_wire::axle::Axle;
 use driveby_wire::can::{
     AccelFrame, CanFrame, FirmwareVersion, GnssPosition, GnssVelocity, NodeErrorFlags, NodeStatus,
@@ -100,6 +103,8 @@ pub struct SimSource {
     k: u64,
     last: (f64, f64),
     queue: VecDeque<SourceEvent>,
+    /// Errors of the current crossing's GNSS and wheel speed (kept through the gap after it).
+    gnss: Option<GnssErrors>,
 }
 
 impl SimSource {
@@ -137,6 +142,7 @@ impl SimSource {
             k: 0,
             last: (0.0, 0.0),
             queue: VecDeque::new(),
+            gnss: None,
         })
     }
 
@@ -173,6 +179,9 @@ impl SimSource {
             return Ok(false);
         };
         self.first = false;
+        let errors = GnssErrors::new(&c.scenario.gnss, c.scenario.seed)
+            .map_err(|e| SourceError::Sim(e.to_string()))?;
+        self.gnss = Some(errors);
         let (segment, truth) = simulate(&c, &self.settings.bridge, self.t_ns(self.k))?;
         self.queue.push_back(SourceEvent::Truth(truth));
         self.segment = Some((segment, 0));
@@ -223,20 +232,33 @@ impl SimSource {
         if self.k.is_multiple_of(100) {
             let along_m = x_m + self.settings.trailer.gnss_antenna.forward_m;
             let p = self.settings.bridge.point_along(along_m);
+            let t_s = self.k as f64 * SAMPLE_PERIOD_NS as f64 * 1e-9;
+            let (err, wheel_mps) = match self.gnss.as_mut() {
+                Some(g) => (Some(g.fix(t_s, x_m)), g.wheel_speed(v_mps.max(0.0))),
+                None => (None, v_mps.max(0.0)),
+            };
+            let r = driveby_wire::config::bridges::EARTH_RADIUS_M;
+            let (de, dn, dh, has_fix) = err.map_or((0.0, 0.0, 0.0, true), |e| {
+                (e.east_m, e.north_m, e.heading_deg, e.has_fix)
+            });
             let records = [
                 Record::GnssPosition(GnssPosition {
-                    lat_deg: p.lat_deg,
-                    lon_deg: p.lon_deg,
+                    lat_deg: p.lat_deg + (dn / r).to_degrees(),
+                    lon_deg: p.lon_deg + (de / (r * p.lat_deg.to_radians().cos())).to_degrees(),
                 }),
                 Record::GnssVelocity(GnssVelocity {
                     speed_mps: v_mps.max(0.0),
-                    heading_deg: self.settings.bridge.heading_deg(),
-                    fix: fix_type::FIX_3D,
-                    satellites: 12,
+                    heading_deg: (self.settings.bridge.heading_deg() + dh).rem_euclid(360.0),
+                    fix: if has_fix {
+                        fix_type::FIX_3D
+                    } else {
+                        fix_type::NO_FIX
+                    },
+                    satellites: if has_fix { 12 } else { 0 },
                 }),
                 Record::WheelSpeed(WheelSpeed {
                     source_address: 0,
-                    speed_mps: Some(v_mps.max(0.0)),
+                    speed_mps: Some(wheel_mps),
                 }),
             ];
             for (j, r) in records.iter().enumerate() {
