@@ -39,6 +39,11 @@ pub struct ReportArgs {
 }
 
 pub fn run(args: &ReportArgs) -> Result<()> {
+    // A build without plots refuses --out before printing anything.
+    #[cfg(not(feature = "plots"))]
+    if let Some(out) = &args.out {
+        return write_plots_absent(out);
+    }
     // Opening would create an empty database where none is.
     if !args.db.is_file() {
         fail!(
@@ -111,6 +116,17 @@ pub use super::report_plots::write_plots;
 
 /// A build without the `plots` feature (the trailer's) draws no PNGs; it says so.
 #[cfg(not(feature = "plots"))]
+fn write_plots_absent(out: &std::path::Path) -> Result<()> {
+    fail!(
+        Code::Usage,
+        "{}: this driveby was built without plots (cargo feature `plots`); run `driveby report` \
+         without --out",
+        out.display()
+    )
+}
+
+/// The demo's call in a build without plots: nothing drawn, said once.
+#[cfg(not(feature = "plots"))]
 pub fn write_plots(
     _store: &Store,
     _bridge: &str,
@@ -119,9 +135,5 @@ pub fn write_plots(
     _crossing: Option<i64>,
     _f1_hz: Option<f64>,
 ) -> Result<()> {
-    fail!(
-        Code::Usage,
-        "{}: this driveby was built without plots (cargo feature `plots`); run `driveby report` without --out",
-        out.display()
-    )
+    write_plots_absent(out)
 }
