@@ -258,3 +258,94 @@ fn simulated_gnss_carries_the_scenarios_errors() {
         }
     }
 }
+
+/// An MCAP recording with damaged /can/frames and /sim/truth messages replays everything
+/// else: a classic frame of 9 bytes and an undecodable batch are each one `Malformed` naming
+/// /can/frames, the good frames of the same batch come through
+/// with their times and bytes, an undecodable truth is `Malformed` naming /sim/truth and the
+/// next truth comes through whole.
+#[test]
+fn mcap_replay_reports_malformed_frames_and_truth_and_goes_on() {
+    use driveby_acquire::recorder::Recorder;
+    use driveby_wire::topics::{self, CanFrameMsg, CanFramesMsg, SimTruthMsg};
+    let dir = common::scratch("mcap-malformed");
+    let path = dir.join("damaged.mcap");
+    let frame = |t_ns: u64, id: u32, hex: &str| CanFrameMsg {
+        t_ns,
+        iface: "can0".into(),
+        id,
+        extended: false,
+        fd: false,
+        data_hex: hex.into(),
+    };
+    let truth = |seed: u64| SimTruthMsg {
+        t_ns: common::T0_NS,
+        bridge: "demo-15m".into(),
+        damping: 0.02,
+        damping_model: "rayleigh".into(),
+        road: "A".into(),
+        speed_mps: 20.0,
+        seed,
+        vehicle: "truck-trailer".into(),
+        crack: None,
+    };
+    let t = |ms: u64| common::T0_NS + ms * 1_000_000;
+    let mut rec = Recorder::single_file(&path, common::recorder_options(), "test");
+    let batch = CanFramesMsg {
+        frames: vec![
+            frame(t(1), 0x110, "0102"),
+            frame(t(3), 0x112, "000102030405060708"),
+            frame(t(4), 0x113, "A0B0C0"),
+        ],
+    };
+    rec.write(topics::CAN_FRAMES, t(1), &batch).expect("write");
+    rec.write_raw(topics::CAN_FRAMES, t(5), b"\xff\xff\xff")
+        .expect("write");
+    rec.write_raw(topics::SIM_TRUTH, t(6), b"\xff\xff\xff")
+        .expect("write");
+    rec.write(topics::SIM_TRUTH, t(7), &truth(9))
+        .expect("write");
+    let one = CanFramesMsg {
+        frames: vec![frame(t(8), 0x114, "FF")],
+    };
+    rec.write(topics::CAN_FRAMES, t(8), &one).expect("write");
+    rec.finish().expect("finish");
+
+    let mut src = McapSource::open(&path).expect("opens");
+    let mut got = Vec::new();
+    while let Some(ev) = src.next_event().expect("damage is never fatal") {
+        got.push(match ev {
+            SourceEvent::Frame(rx) => match rx.kind {
+                RxKind::Data(f) => format!("frame {} {:x} {:02x?}", rx.t_ns - t(0), f.id, f.data()),
+                other => panic!("{other:?}"),
+            },
+            SourceEvent::Malformed { reason } => {
+                assert!(reason.contains("damaged.mcap"), "{reason}");
+                if reason.contains(topics::SIM_TRUTH.name) {
+                    "bad truth".to_owned()
+                } else {
+                    assert!(reason.contains(topics::CAN_FRAMES.name), "{reason}");
+                    "bad frame".to_owned()
+                }
+            }
+            SourceEvent::Truth(tr) => {
+                assert_eq!(tr, truth(9));
+                "truth".to_owned()
+            }
+            other => panic!("{other:?}"),
+        });
+    }
+    assert_eq!(
+        got,
+        vec![
+            "frame 1000000 110 [01, 02]",
+            "bad frame",
+            "frame 4000000 113 [a0, b0, c0]",
+            "bad frame",
+            "bad truth",
+            "truth",
+            "frame 8000000 114 [ff]",
+        ]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
