@@ -8,6 +8,17 @@
 //! speed samples advance it in between, which carries the crossing through GNSS dropouts such
 //! as under the bridge's own superstructure. A crossing that stops, reverses, leaves the deck
 //! corridor, loses all input or ends with the stream is reported with that outcome.
+//!
+//! Inputs are not exact: a consumer receiver's fix is off by 1-3 m, jitters from fix to fix,
+//! and the wheel speed that carries a dropout reads a few per cent fast or slow. So progress
+//! counts as falling back only at fixes (speed samples never move it back), and a crossing is
+//! reversed when two fixes in a row fall back by more than `reverse_tolerance_m` (one
+//! jittered fix does not reverse it), or when the course turns round. A fix that returns after
+//! more than [`REACQUIRE_AFTER_S`] without one may land behind the dead-reckoned progress by up
+//! to `reverse_tolerance_m` + [`REACQUIRE_GNSS_ERROR_M`] + [`WHEEL_SPEED_ERROR`] x the distance
+//! dead-reckoned; the crossing then continues from the fix. Where several decks' corridors
+//! hold the trailer side by side (parallel decks), a crossing starts only on the one whose
+//! centreline is nearest.
 
 use driveby_wire::axle::Axle;
 use driveby_wire::config::{AntennaOffset, BridgeEntry, DetectorConfig};
