@@ -125,13 +125,11 @@ fn a_second_of_stream_takes_at_most_twelve_kilobytes() {
             rate(json),
             rate(proto)
         );
-        for level in [19] {
-            println!(
-                "  protobuf zstd level {level}: {:.1} KB/s; JSON: {:.1} KB/s",
-                rate(size(&msgs, false, level)),
-                rate(size(&msgs, true, level))
-            );
-        }
+        println!(
+            "  protobuf zstd level 19: {:.1} KB/s; JSON: {:.1} KB/s",
+            rate(size(&msgs, false, 19)),
+            rate(size(&msgs, true, 19))
+        );
         // The goal is 12 KB/s; batching and protobuf reach about 16 (BENCHMARKS.md): this
         // guards what is reached.
         assert!(rate(proto) <= 18.0, "{:.1} KB/s", rate(proto));

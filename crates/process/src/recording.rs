@@ -40,6 +40,17 @@ pub fn feed_file(path: &Path, processor: &mut Processor) -> Result<ReadSummary> 
     Ok(feed_reader(reader, processor))
 }
 
+/// As [`feed_file`], calling `each` after every message, so that a caller can take the
+/// processor's outputs as they come (a day's reports need not wait for the file's end).
+pub fn feed_file_with(
+    path: &Path,
+    processor: &mut Processor,
+    each: impl FnMut(&mut Processor),
+) -> Result<ReadSummary> {
+    let reader = McapReader::open(path, ReadOptions::default()).map_err(open_error)?;
+    Ok(feed_reader_with(reader, processor, each))
+}
+
 /// As [`feed_file`], from bytes; `origin` names them in errors.
 pub fn feed_bytes(bytes: &[u8], origin: &str, processor: &mut Processor) -> Result<ReadSummary> {
     let reader =
@@ -73,6 +84,15 @@ fn open_error(e: McapReadError) -> ProcessError {
 pub fn feed_reader<R: Read + Seek>(
     reader: McapReader<R>,
     processor: &mut Processor,
+) -> ReadSummary {
+    feed_reader_with(reader, processor, |_| {})
+}
+
+/// As [`feed_reader`], calling `each` after every message.
+pub fn feed_reader_with<R: Read + Seek>(
+    reader: McapReader<R>,
+    processor: &mut Processor,
+    mut each: impl FnMut(&mut Processor),
 ) -> ReadSummary {
     let mut summary = ReadSummary::default();
     let origin = reader.origin().to_owned();
@@ -111,6 +131,7 @@ pub fn feed_reader<R: Read + Seek>(
         ) {
             summary.bad_messages += 1;
         }
+        each(processor);
     }
     summary
 }

@@ -6,7 +6,7 @@ mod support;
 
 use driveby_process::analysis::{CrossingInput, analyze_crossing};
 use driveby_process::processor::{Output, Processor};
-use driveby_process::recording::{feed_bytes, feed_file, feed_message};
+use driveby_process::recording::{feed_bytes, feed_encoded, feed_file};
 use driveby_process::report::CrossingReport;
 use driveby_process::series::AxleSeries;
 use driveby_wire::config::{ProcessConfig, TrailerConfig};
@@ -45,8 +45,10 @@ fn recording_matches_direct_feed_and_direct_call() {
     let file_reports = reports(&mut from_file);
 
     let mut direct = Processor::new(std::slice::from_ref(&bridge), &trailer, &cfg);
+    // The messages as the file holds them (accelerations as float32).
     for m in &msgs {
-        feed_message(m.topic().name, &m.json(), &mut direct);
+        let (encoding, data) = m.encoded();
+        feed_encoded(m.topic().name, encoding, &data, &mut direct);
     }
     direct.finish();
     let direct_reports = reports(&mut direct);
@@ -135,7 +137,11 @@ fn truncated_recording_is_read_up_to_the_damage() {
     let path = dir.join("cut.mcap");
     write_mcap(&path, &msgs);
     let bytes = std::fs::read(&path).expect("read");
-    let cut = &bytes[..bytes.len() * 4 / 5];
+    // Four fifths into the data section (the summary after it is no stream).
+    let data_end = mcap::read::footer(&bytes)
+        .expect("a finished file")
+        .summary_start as usize;
+    let cut = &bytes[..data_end * 4 / 5];
     let mut p = Processor::new(
         std::slice::from_ref(&bridge),
         &trailer,

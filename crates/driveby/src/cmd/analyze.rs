@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use driveby_acquire::utc_rfc3339_ms;
 use driveby_process::processor::{Output, Processor};
-use driveby_process::recording::feed_file;
+use driveby_process::recording::feed_file_with;
 use driveby_process::report::CrossingReport;
 use driveby_process::store::Store;
 
@@ -137,8 +137,16 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let mut last_file = String::new();
     for path in &args.files {
         let name = path.display().to_string();
-        let summary =
-            feed_file(path, &mut processor).with_context(|| format!("analysing {name}"))?;
+        // Reports are printed as their crossings end, while the file streams past.
+        let mut printed = Ok(());
+        let summary = feed_file_with(path, &mut processor, |p| {
+            let outputs = p.take_outputs();
+            if printed.is_ok() && !outputs.is_empty() {
+                printed = print(outputs, &name);
+            }
+        })
+        .with_context(|| format!("analysing {name}"))?;
+        printed?;
         if let Some(why) = summary.truncated {
             errln!(
                 "warning: {why}; {} damaged record(s) skipped, {} messages analysed",

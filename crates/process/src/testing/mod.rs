@@ -49,6 +49,21 @@ impl Msg {
         }
     }
 
+    /// The message as a recording holds it: its topic's message encoding and bytes.
+    pub fn encoded(&self) -> (&'static str, Vec<u8>) {
+        use driveby_wire::topics::Encode;
+        let topic = self.topic();
+        let mut buf = Vec::new();
+        match self {
+            Msg::Accel(m) => m.encode(topic.format, &mut buf),
+            Msg::Gnss(m) => m.encode(topic.format, &mut buf),
+            Msg::Speed(m) => m.encode(topic.format, &mut buf),
+            Msg::Truth(m) => m.encode(topic.format, &mut buf),
+        }
+        .expect("encodable");
+        (topic.message_encoding(), buf)
+    }
+
     pub fn json(&self) -> Vec<u8> {
         match self {
             Msg::Accel(m) => serde_json::to_vec(m),
@@ -187,7 +202,7 @@ pub fn write_mcap(path: &Path, msgs: &[Msg]) {
 }
 
 /// An MCAP recording being written message by message (to a file or a `Cursor<Vec<u8>>`),
-/// through wire's recording writer, with 64 KiB chunks.
+/// through wire's recording writer, with 16 KiB chunks (a crossing spans several).
 pub struct McapSink<W: std::io::Write + std::io::Seek> {
     writer: RecordingWriter<W>,
 }
@@ -196,7 +211,7 @@ impl<W: std::io::Write + std::io::Seek> McapSink<W> {
     /// A recording with every `wire::topics` channel.
     pub fn new(out: W) -> Self {
         let options = WriterOptions {
-            chunk_size: 64 * 1024,
+            chunk_size: 16 * 1024,
             ..WriterOptions::default()
         };
         Self {
