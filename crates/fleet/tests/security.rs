@@ -251,3 +251,34 @@ fn the_shipped_configs_load() {
         .expect("fleet.toml loads");
     assert_eq!((fleet.replicas, fleet.durable.as_str()), (3, "ingest"));
 }
+
+#[test]
+fn the_statistic_section_is_read_and_out_of_range_keys_are_named() {
+    let dir = TempDir::new("statistic");
+    let base = "servers = [\"nats://127.0.0.1:4222\"]\npostgres = \"host=127.0.0.1\"\n";
+    let p = write(&dir, "none.toml", base);
+    assert_eq!(
+        FleetConfig::load(&p).expect("defaults").statistic,
+        driveby_fleet::statistic::StatConfig::default()
+    );
+    let p = write(
+        &dir,
+        "set.toml",
+        &format!("{base}[statistic]\nbaseline = 30\nsliding = 10\ndraws = 999\n"),
+    );
+    let s = FleetConfig::load(&p).expect("set").statistic;
+    assert_eq!((s.baseline, s.sliding, s.draws), (30, 10, 999));
+    for (bad, key) in [
+        ("sliding = 60", "statistic.sliding"),
+        ("alarm_rate = 0.1", "statistic.alarm_rate"),
+        ("draws = 5", "statistic.draws"),
+        ("nonsense = 1", "nonsense"),
+    ] {
+        let p = write(&dir, "bad.toml", &format!("{base}[statistic]\n{bad}\n"));
+        let msg = FleetConfig::load(&p).expect_err(bad).to_string();
+        assert!(
+            msg.contains("bad.toml") && msg.contains(key),
+            "{bad}: {msg}"
+        );
+    }
+}
