@@ -33,6 +33,11 @@ pub const MIGRATIONS: &[Migration] = &[
         name: "0010_web_accounts",
         sql: include_str!("../migrations/0010_web_accounts.sql"),
     },
+    Migration {
+        version: 11,
+        name: "0011_web_indexes",
+        sql: include_str!("../migrations/0011_web_indexes.sql"),
+    },
 ];
 
 /// Key of the advisory lock held while migrating.

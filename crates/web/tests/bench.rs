@@ -34,14 +34,14 @@ fn bridges_and_bridge_pages_on_a_year_of_a_thousand_trailers() {
         c.execute(
             "INSERT INTO crossings (fleet, trailer, bridge_id, t_enter_ns, t_exit_ns, outcome,
                 complete, speed_mps, report, source_row, stream_seq)
-             SELECT 'acme', 'trailer-' || t, 'bridge-' || ((t * 7 + d * 3 + k) % $2),
-                    $1 + d * 86400000000000 + t * 60000000000 + k * 3600000000000,
-                    $1 + d * 86400000000000 + t * 60000000000 + k * 3600000000000 + 2000000000,
+             SELECT 'acme', 'trailer-' || t, 'bridge-' || ((t * 7 + d * 3 + k) % $2::bigint),
+                    $1::bigint + d * 86400000000000 + t * 60000000000 + k * 3600000000000,
+                    $1::bigint + d * 86400000000000 + t * 60000000000 + k * 3600000000000 + 2000000000,
                     'complete', true, 18 + (t + d + k) % 5,
                     jsonb_build_object('damping', jsonb_build_object('value', -24 + ((t * 13 + d) % 100) / 200.0),
                                        'quality', jsonb_build_object('flags', '[]'::jsonb)),
                     d * 10 + k, 0
-             FROM generate_series(0, $3 - 1) t, generate_series(0, $4 - 1) d, generate_series(0, $5 - 1) k",
+             FROM generate_series(0, $3::bigint - 1) t, generate_series(0, $4::bigint - 1) d, generate_series(0, $5::bigint - 1) k",
             &[&t0, &BRIDGES, &TRAILERS, &DAYS, &CROSSINGS_PER_DAY],
         )
         .await
@@ -49,9 +49,9 @@ fn bridges_and_bridge_pages_on_a_year_of_a_thousand_trailers() {
         c.execute(
             "INSERT INTO bridge_evaluations (fleet, bridge_id, t_ns, statistic, threshold,
                 warning_threshold, state, n_trailers, n_trailers_seen, n_trailers_flagged, n_crossings)
-             SELECT 'acme', 'bridge-' || b, $1 + d * 86400000000000, ((b + d) % 7) / 3.0, 3.6, 1.64,
+             SELECT 'acme', 'bridge-' || b, $1::bigint + d * 86400000000000, ((b + d) % 7) / 3.0, 3.6, 1.64,
                     CASE WHEN (b + d) % 7 = 6 THEN 'warning' ELSE 'normal' END, 20, 20, 0, d * 20
-             FROM generate_series(0, $2 - 1) b, generate_series(0, $3 - 1) d ORDER BY d, b",
+             FROM generate_series(0, $2::bigint - 1) b, generate_series(0, $3::bigint - 1) d ORDER BY d, b",
             &[&t0, &BRIDGES, &DAYS],
         )
         .await

@@ -33,22 +33,36 @@ pub struct BridgeRow {
 /// The fleet's bridges.
 pub async fn rows(app: &App, fleet: &str) -> Result<Vec<BridgeRow>> {
     let pg = app.db.client().await?;
+    // The fleet's bridge ids by a loose walk of the (fleet, bridge_id, t_enter_ns) index, one
+    // probe per bridge; per bridge its latest crossing and latest evaluation by index; the
+    // 30-day counts from a range of (fleet, t_enter_ns). No scan of the whole history.
     let sql = format!(
-        "WITH c AS (
-            SELECT bridge_id, max(t_enter_ns) AS last_ns,
-                   count(*) FILTER (WHERE t_enter_ns > $2) AS n30,
-                   count(DISTINCT trailer) FILTER (WHERE t_enter_ns > $2) AS t30
-            FROM crossings WHERE fleet = $1 GROUP BY bridge_id),
-         s AS (
-            SELECT DISTINCT ON (bridge_id) bridge_id, state, statistic, threshold
-            FROM bridge_evaluations WHERE fleet = $1 ORDER BY bridge_id, id DESC),
+        "WITH RECURSIVE ids AS (
+            (SELECT bridge_id FROM crossings WHERE fleet = $1 ORDER BY bridge_id LIMIT 1)
+            UNION ALL
+            SELECT (SELECT c.bridge_id FROM crossings c
+                    WHERE c.fleet = $1 AND c.bridge_id > ids.bridge_id
+                    ORDER BY c.bridge_id LIMIT 1)
+            FROM ids WHERE ids.bridge_id IS NOT NULL),
+         r AS (
+            SELECT bridge_id, count(*) AS n30, count(DISTINCT trailer) AS t30 FROM crossings
+            WHERE fleet = $1 AND t_enter_ns > $2 GROUP BY bridge_id),
          a AS (
             SELECT bridge_id, count(*) AS n FROM alarms
             WHERE fleet = $1 AND closed_at IS NULL GROUP BY bridge_id)
-         SELECT c.bridge_id, coalesce(s.state, 'learning'), s.statistic, s.threshold,
-                coalesce(a.n, 0), c.last_ns, {}, c.n30, c.t30
-         FROM c LEFT JOIN s USING (bridge_id) LEFT JOIN a USING (bridge_id)",
-        ns_utc("c.last_ns")
+         SELECT ids.bridge_id, coalesce(s.state, 'learning'), s.statistic, s.threshold,
+                coalesce(a.n, 0), l.last_ns, {}, coalesce(r.n30, 0), coalesce(r.t30, 0)
+         FROM ids
+         CROSS JOIN LATERAL (
+            SELECT max(t_enter_ns) AS last_ns FROM crossings
+            WHERE fleet = $1 AND bridge_id = ids.bridge_id) l
+         LEFT JOIN LATERAL (
+            SELECT state, statistic, threshold FROM bridge_evaluations e
+            WHERE e.fleet = $1 AND e.bridge_id = ids.bridge_id ORDER BY id DESC LIMIT 1) s ON true
+         LEFT JOIN r ON r.bridge_id = ids.bridge_id
+         LEFT JOIN a ON a.bridge_id = ids.bridge_id
+         WHERE ids.bridge_id IS NOT NULL",
+        ns_utc("l.last_ns")
     );
     let now_ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
