@@ -15,10 +15,13 @@ use driveby_acquire::source::mcap_replay::McapSource;
 use driveby_process::processor::Processor;
 use driveby_process::recording::feed_bytes;
 use driveby_wire::can::{CanFrame, TypedCodec};
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{
     AcquireConfig, BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig,
 };
+use driveby_wire::ipc::CrossingReportJson;
 use driveby_wire::mcap_read::{McapReader, ReadOptions};
+use driveby_wire::report::CrossingReport;
 use driveby_wire::topics::{self, CanFrameMsg, CanFramesMsg, Decode, Encode, TrailerAccelMsg};
 
 /// A target's body.
@@ -33,6 +36,7 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("recover", recover_file),
     ("mcap_source", mcap_source),
     ("config", config),
+    ("crossing_report", crossing_report),
     ("sample_messages", sample_messages),
 ];
 

@@ -166,6 +166,10 @@ fn classify_one(e: &(dyn std::error::Error + 'static)) -> Option<Code> {
             ProcessError::Io { source, .. } => io_code(source),
             ProcessError::Store(_) => Code::IoErr,
             ProcessError::Ipc { .. } => Code::Unavailable,
+            ProcessError::Report(driveby_wire::report::ReportError::Encode { .. }) => {
+                Code::Internal
+            }
+            ProcessError::Report(_) => Code::DataErr,
             ProcessError::Dsp(_) | ProcessError::Window(_) => Code::Internal,
         });
     }

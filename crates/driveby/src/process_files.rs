@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{BridgesConfig, Iceoryx2Config, ProcessConfig, TrailerConfig};
 
 /// process.toml (or the defaults) and the folder its relative paths start from.

@@ -24,7 +24,7 @@ fn world(tag: &str) -> (PathBuf, Iceoryx2Config, String) {
     let dir = std::env::temp_dir().join(format!("driveby-daemon-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch folder");
-    let (ice, _) = unique_services(tag);
+    let ice = unique_services(tag);
     let prefix = format!("t{}{tag}_", std::process::id());
     let text = format!(
         "root_path = {:?}\nprefix = {prefix:?}\n{}",

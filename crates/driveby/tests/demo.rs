@@ -16,6 +16,7 @@ use std::process::Command;
 
 use driveby_process::store::Store;
 use driveby_process::testing::publisher::iceoryx2_toml;
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::Iceoryx2Config;
 
 /// Files in /dev/shm whose names start with `prefix`, and every file under `root`.

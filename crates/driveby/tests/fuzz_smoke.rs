@@ -40,6 +40,7 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
             files(&r.join("crates/acquire/tests/data"), &[".log"], &mut out);
         }
         "config" => files(&r.join("firmware-config"), &[".toml"], &mut out),
+        "crossing_report" => files(&r.join("fuzz/seeds/crossing_report"), &[".json"], &mut out),
         "sample_messages" => files(&r.join("fuzz/seeds/sample_messages"), &[".bin"], &mut out),
         _ => {
             files(&r.join("replay"), &[".mcap"], &mut out);
@@ -170,6 +171,11 @@ fn candump_survives_its_seeds_and_mutations() {
 #[test]
 fn config_loaders_survive_their_seeds_and_mutations() {
     run_target("config", 1500);
+}
+
+#[test]
+fn crossing_report_survives_its_seeds_and_mutations() {
+    run_target("crossing_report", 3000);
 }
 
 #[test]

@@ -21,7 +21,7 @@ use driveby_process::testing::publisher::{
     SimPublisher, iceoryx2_toml, nodes_named, service_exists, unique_services,
 };
 use driveby_process::testing::{Msg, Run, T0_NS, demo_bridge, scratch, simulate, streams};
-use driveby_wire::config::{Iceoryx2Config, ReportServiceConfig, TrailerConfig};
+use driveby_wire::config::{Iceoryx2Config, TrailerConfig};
 use serde_json::Value;
 
 /// Stream time between crossings, ns.
@@ -30,7 +30,6 @@ const GAP_NS: u64 = 30_000_000_000;
 struct Setup {
     dir: PathBuf,
     ice: Iceoryx2Config,
-    report: ReportServiceConfig,
     node_name: String,
 }
 
@@ -42,7 +41,7 @@ fn setup(tag: &str) -> Setup {
     for f in ["bridges.toml", "trailer.toml"] {
         std::fs::copy(firmware.join(f), dir.join(f)).expect("copy config");
     }
-    let (ice, report) = unique_services(tag);
+    let ice = unique_services(tag);
     let file = Iceoryx2Config {
         node_name: "unused".to_string(),
         ..ice.clone()
@@ -53,14 +52,12 @@ fn setup(tag: &str) -> Setup {
     let process = format!(
         "bridges = \"bridges.toml\"\ntrailer = \"trailer.toml\"\niceoryx2 = \"iceoryx2.toml\"\n\n\
          [store]\npath = \"results.sqlite\"\n\n\
-         [service]\nnode_name = {node_name:?}\nservice = {:?}\nevent = {:?}\nstale_after_s = 1.0\n",
-        report.service, report.event
+         [service]\nnode_name = {node_name:?}\nstale_after_s = 1.0\n",
     );
     std::fs::write(dir.join("process.toml"), process).expect("write process.toml");
     Setup {
         dir,
         ice,
-        report,
         node_name,
     }
 }
@@ -187,8 +184,8 @@ fn assert_no_residue(s: &Setup) {
         "node {} left behind",
         s.node_name
     );
-    assert!(!service_exists(&s.report.service, false));
-    assert!(!service_exists(&s.report.event, true));
+    assert!(!service_exists(&s.ice.report.service, false));
+    assert!(!service_exists(&s.ice.report.event, true));
     for svc in [&s.ice.accel, &s.ice.gnss, &s.ice.speed] {
         assert!(!service_exists(&svc.service, false), "{}", svc.service);
         assert!(!service_exists(&svc.event, true), "{}", svc.event);

@@ -401,7 +401,7 @@ fn setup() -> (PathBuf, String) {
     for f in ["bridges.toml", "trailer.toml", "driveby.dbc"] {
         std::fs::copy(firmware.join(f), dir.join(f)).expect("copy config");
     }
-    let (ice, report) = unique_services("replay");
+    let ice = unique_services("replay");
     let pid = std::process::id();
     let file = Iceoryx2Config {
         node_name: format!("driveby-replay-{pid}"),
@@ -413,8 +413,7 @@ fn setup() -> (PathBuf, String) {
     let process = format!(
         "bridges = \"bridges.toml\"\ntrailer = \"trailer.toml\"\niceoryx2 = \"iceoryx2.toml\"\n\n\
          [store]\npath = \"results.sqlite\"\n\n\
-         [service]\nnode_name = {node_name:?}\nservice = {:?}\nevent = {:?}\nstale_after_s = 5.0\n",
-        report.service, report.event
+         [service]\nnode_name = {node_name:?}\nstale_after_s = 5.0\n",
     );
     std::fs::write(dir.join("process.toml"), process).expect("write process.toml");
     let acquire = std::fs::read_to_string(firmware.join("acquire.toml"))

@@ -4,6 +4,7 @@
 //! vehicle the simulator drives.
 
 use driveby_vbi::VehiclePreset;
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{TrailerConfig, VehicleConfig};
 
 #[test]

@@ -1,6 +1,9 @@
 //! The message a trailer publishes for one stored crossing: the processor's stored report as
-//! it is, with the identity fields the back office keys on.
+//! it is, with the identity fields the back office keys on. The report is relayed byte for byte,
+//! and read on both ends with its one definition (`driveby_wire::report`), so a row or a message
+//! that is no crossing report of a known `schema_version` is refused with the reason.
 
+use driveby_wire::report::CrossingReport;
 use serde::{Deserialize, Serialize};
 
 /// The envelope's schema name; a breaking change gets a new one (and a new subject version).
@@ -20,7 +23,7 @@ pub struct ReportEnvelope {
     /// The row id in the trailer's results store (for tracing a report back; not an identity:
     /// a rebuilt store numbers its rows anew).
     pub source_row: i64,
-    /// The stored `report_json` (a `driveby_process::report::CrossingReport`), byte for byte.
+    /// The stored `report_json` (a `driveby_wire::report::CrossingReport`), byte for byte.
     pub report: Box<serde_json::value::RawValue>,
 }
 
@@ -50,6 +53,28 @@ pub enum EnvelopeError {
     Subject(String),
     #[error("t_enter_ns {0} does not fit the table's signed 64-bit column")]
     Time(u64),
+    /// The report does not read, or names another crossing than the envelope.
+    #[error("{0}")]
+    Report(String),
+}
+
+/// Reads `report` as a crossing report and checks that it is the crossing of `bridge_id`
+/// entered at `t_enter_ns`; `origin` names it in errors.
+pub fn check_report(
+    report: &str,
+    bridge_id: &str,
+    t_enter_ns: u64,
+    origin: &str,
+) -> Result<CrossingReport, String> {
+    let r = CrossingReport::from_json(report, origin).map_err(|e| e.to_string())?;
+    if r.bridge_id != bridge_id || r.t_enter_ns != t_enter_ns {
+        return Err(format!(
+            "{origin}: the report is of bridge {} entered at {} ns, not of {bridge_id} at \
+             {t_enter_ns} ns",
+            r.bridge_id, r.t_enter_ns
+        ));
+    }
+    Ok(r)
 }
 
 impl ReportEnvelope {
@@ -73,29 +98,83 @@ impl ReportEnvelope {
         if i64::try_from(env.t_enter_ns).is_err() {
             return Err(EnvelopeError::Time(env.t_enter_ns));
         }
-        if !env.report.get().starts_with('{') {
-            return Err(EnvelopeError::Json("report is not a JSON object".into()));
-        }
+        check_report(
+            env.report.get(),
+            &env.bridge_id,
+            env.t_enter_ns,
+            "the envelope's report",
+        )
+        .map_err(EnvelopeError::Report)?;
         Ok(env)
     }
 
-    /// The report's column fields (absent or mistyped ones are `None`).
+    /// The report's column fields (all `None` for a report that does not read, which
+    /// [`decode`](Self::decode) refuses).
     pub fn columns(&self) -> ReportColumns {
-        #[derive(Deserialize)]
-        struct Loose {
-            t_exit_ns: Option<serde_json::Value>,
-            outcome: Option<serde_json::Value>,
-            complete: Option<serde_json::Value>,
-            speed_mps: Option<serde_json::Value>,
+        match CrossingReport::from_json(self.report.get(), "the envelope's report") {
+            Ok(r) => ReportColumns {
+                t_exit_ns: Some(r.t_exit_ns),
+                outcome: Some(r.outcome.name().to_owned()),
+                complete: Some(r.complete),
+                speed_mps: Some(r.speed_mps),
+            },
+            Err(_) => ReportColumns::default(),
         }
-        let Ok(l) = serde_json::from_str::<Loose>(self.report.get()) else {
-            return ReportColumns::default();
-        };
-        ReportColumns {
-            t_exit_ns: l.t_exit_ns.and_then(|v| v.as_u64()),
-            outcome: l.outcome.and_then(|v| v.as_str().map(str::to_owned)),
-            complete: l.complete.and_then(|v| v.as_bool()),
-            speed_mps: l.speed_mps.and_then(|v| v.as_f64()),
-        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A report as a processor stored it before `schema_version` existed.
+    const OLD: &str = include_str!("../../wire/tests/data/crossing-report-unversioned.json");
+
+    fn message(report: &serde_json::Value, t_enter_ns: u64) -> (String, Vec<u8>) {
+        let env = serde_json::json!({
+            "schema": SCHEMA, "fleet": "f", "trailer": "t", "bridge_id": "demo-15m",
+            "t_enter_ns": t_enter_ns, "source_row": 1, "report": report,
+        });
+        (
+            crate::subjects::report_subject("f", "t"),
+            serde_json::to_vec(&env).expect("json"),
+        )
+    }
+
+    fn old() -> serde_json::Value {
+        serde_json::from_str(OLD).expect("json")
+    }
+
+    fn entered(v: &serde_json::Value) -> u64 {
+        v["t_enter_ns"].as_u64().expect("t_enter_ns")
+    }
+
+    #[test]
+    fn an_unversioned_report_is_accepted_and_its_columns_read() {
+        let v = old();
+        let (subject, payload) = message(&v, entered(&v));
+        let env = ReportEnvelope::decode(&subject, &payload).expect("accepted");
+        let cols = env.columns();
+        assert_eq!(cols.outcome.as_deref(), Some("complete"));
+        assert_eq!(cols.complete, Some(true));
+        assert_eq!(cols.t_exit_ns, v["t_exit_ns"].as_u64());
+    }
+
+    #[test]
+    fn a_newer_or_foreign_report_is_refused_with_the_reason() {
+        let mut v = old();
+        v["schema_version"] = 9.into();
+        let (subject, payload) = message(&v, entered(&v));
+        let err = ReportEnvelope::decode(&subject, &payload).expect_err("newer");
+        assert!(err.to_string().contains("schema_version 9"), "{err}");
+
+        let v = old();
+        let (subject, payload) = message(&v, entered(&v) + 1);
+        let err = ReportEnvelope::decode(&subject, &payload).expect_err("another crossing");
+        assert!(err.to_string().contains("not of demo-15m"), "{err}");
+
+        let (subject, payload) = message(&serde_json::json!({"bridge_id": "demo-15m"}), 5);
+        let err = ReportEnvelope::decode(&subject, &payload).expect_err("no report");
+        assert!(err.to_string().contains("not a crossing report"), "{err}");
     }
 }

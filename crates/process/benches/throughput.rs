@@ -113,6 +113,52 @@ fn main() {
         );
         times.push(el);
     }
+    // The same hour with the samples as JSON, as recordings were before the protobuf sample
+    // topics, timed in the same run for the ratio.
+    let json = {
+        use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
+        use driveby_wire::topics;
+        let options = WriterOptions {
+            chunk_size: 16 * 1024,
+            ..WriterOptions::default()
+        };
+        let mut w = RecordingWriter::new(std::io::Cursor::new(Vec::new()), options)
+            .expect("writer");
+        let mut hour = new_hour();
+        hour.for_each_block(|msgs| {
+            for m in msgs {
+                let t = m.t_ns();
+                match m {
+                    Msg::Accel(a) => w.write(topics::TRAILER_ACCEL_JSON, t, a),
+                    Msg::Gnss(g) => w.write(topics::GNSS_FIX, t, g),
+                    Msg::Speed(v) => w.write(topics::VEHICLE_SPEED, t, v),
+                    Msg::Truth(x) => w.write(topics::SIM_TRUTH, t, x),
+                }
+                .expect("write");
+            }
+        });
+        w.finish().expect("finish");
+        w.into_inner().into_inner()
+    };
+    let mut json_times = Vec::new();
+    for _ in 0..3 {
+        let t = Instant::now();
+        let mut p = Processor::new(&bridges, &trailer, &cfg);
+        feed_bytes(&json, "hour-json.mcap", &mut p).expect("readable");
+        p.finish();
+        json_times.push(t.elapsed().as_secs_f64());
+    }
+    json_times.sort_by(f64::total_cmp);
+    let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+    println!(
+        "    the same hour with JSON samples ({:.1} MB): best {:.3} s = {:.0}x real time; \
+         protobuf is {:.2}x as fast",
+        json.len() as f64 / 1e6,
+        json_times[0],
+        hour.seconds() / json_times[0],
+        json_times[0] / best
+    );
+    drop(json);
     let dir = std::env::temp_dir().join(format!("driveby-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("hour.mcap");
@@ -245,7 +291,7 @@ fn live_real_rate(
     trailer: &TrailerConfig,
     cfg: &ProcessConfig,
 ) {
-    let (ice, _) = unique_services("bench");
+    let ice = unique_services("bench");
     let done = Arc::new(AtomicBool::new(false));
     let (ice2, done2) = (ice.clone(), Arc::clone(&done));
     let (bridges, trailer, cfg2) = (bridges.to_vec(), trailer.clone(), cfg.clone());

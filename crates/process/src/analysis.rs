@@ -62,6 +62,7 @@ pub fn analyze_crossing(input: &CrossingInput<'_>) -> CrossingReport {
     let (speed_mps, speed_min_mps, speed_max_mps, speed_cv) =
         speed_stats(input.speed, ev.t_front_enter_ns, t_exit);
     let mut report = CrossingReport {
+        schema_version: crate::report::SCHEMA_VERSION,
         bridge_id: ev.bridge_id.clone(),
         complete: ev.outcome == Outcome::Complete,
         outcome: ev.outcome,
@@ -228,7 +229,7 @@ fn analyze_into(input: &CrossingInput<'_>, report: &mut CrossingReport) -> Resul
         Ok(d) => report.damping = d,
         Err(e) => report.error = Some(format!("damping indicator: {e}")),
     }
-    report.indicators = Some(ind);
+    report.indicators = Some(crate::report::indicators_record(&ind));
     let df = diff_psd.df_hz();
     let keep = diff_psd
         .freq_hz

@@ -58,29 +58,7 @@ pub const OUTLIER_CUT_SIGMAS: f64 = 8.0;
 /// bridge's or the fleet's own spread, and the baseline completes with them.
 pub const MAX_EXCLUDED_SHARE: f64 = 0.1;
 
-/// Change statistics of one crossing against its bridge's baseline.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ChangeStat {
-    pub indicator: IndicatorKind,
-    /// This crossing's damping indicator.
-    pub value: f64,
-    /// The baseline's indicator at this crossing's speed.
-    pub expected: f64,
-    pub speed_mps: f64,
-    /// Crossings in the baseline.
-    pub baseline_n: usize,
-    /// Crossings in the sliding set (this one included).
-    pub sliding_n: usize,
-    /// This crossing's expected fall for the reference damping rise (crate::damping).
-    pub expected_fall: f64,
-    /// Baseline minus current at matched speed, fitted over the sliding set in units of the
-    /// expected fall (positive: the indicator fell, damping rose; 1: as much as 2 % -> 3 %).
-    pub statistic: f64,
-    /// Alarm level of `statistic` for a set of `sliding_n` crossings.
-    pub threshold: f64,
-    /// `statistic > threshold`.
-    pub warning: bool,
-}
+pub use driveby_wire::report::ChangeStat;
 
 /// A bridge's baseline as stored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

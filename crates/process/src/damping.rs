@@ -17,7 +17,6 @@ use driveby_dsp::excitation::{ModeOne, MovingLoads, predicted_difference};
 use driveby_dsp::indicators::{Band, Peak, find_peak};
 use driveby_dsp::psd::{PeriodogramOptions, PsdEngine};
 use driveby_wire::config::{BridgeEntry, VehicleConfig};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{ProcessError, Result};
 
@@ -35,57 +34,7 @@ const MIN_DECK_SAMPLES: usize = 64;
 /// 1 / speed, and a truck creeping over a deck is not a drive-by measurement).
 const MIN_SPEED_MPS: f64 = 1.0;
 
-/// Which quantity a damping indicator is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum IndicatorKind {
-    /// ln(peak / predicted peak) over the rear sensor's time on the deck (the default).
-    ExcitationNorm,
-    /// ln(the paper's peak PSD) over the whole window (no vehicle in trailer.toml).
-    PaperPeak,
-}
-
-impl IndicatorKind {
-    /// The indicator a processor with (or without) the vehicle's axles computes.
-    pub fn for_vehicle(vehicle: Option<&VehicleConfig>) -> Self {
-        match vehicle {
-            Some(_) => Self::ExcitationNorm,
-            None => Self::PaperPeak,
-        }
-    }
-
-    /// The name used in logs and the store.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::ExcitationNorm => "excitation_norm",
-            Self::PaperPeak => "paper_peak",
-        }
-    }
-}
-
-/// One crossing's damping indicator.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct DampingIndicator {
-    pub kind: IndicatorKind,
-    /// ln(peak_psd / predicted_peak_psd), or ln(peak_psd) for the paper's peak.
-    pub value: f64,
-    /// Highest difference-PSD bin in the band over the indicator's window, (m/s²)²/Hz.
-    pub peak_psd: f64,
-    /// The same for the moving-load prediction at the crossing's speed (arbitrary scale).
-    pub predicted_peak_psd: Option<f64>,
-    /// Samples of the indicator's window.
-    pub samples: usize,
-    /// How far the indicator falls at this speed if damping rises by [`REFERENCE_RISE`], by the
-    /// same moving-load prediction: ln(predicted peak at the assumed damping / at the raised
-    /// one). Near a cancellation speed it is close to 0 (the peak hardly feels damping there);
-    /// 1 for the paper's peak, which has no model.
-    #[serde(default = "unit_fall")]
-    pub expected_fall: f64,
-}
-
-fn unit_fall() -> f64 {
-    1.0
-}
+pub use driveby_wire::report::{DampingIndicator, IndicatorKind};
 
 /// The aligned difference of one crossing as [`crate::analysis`] made it.
 #[derive(Debug, Clone, Copy)]

@@ -24,25 +24,7 @@ use driveby_wire::axle::Axle;
 use driveby_wire::config::{AntennaOffset, BridgeEntry, DetectorConfig};
 use serde::{Deserialize, Serialize};
 
-/// How a crossing ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// Both axles crossed the whole deck.
-    Complete,
-    /// Stood on the deck longer than `max_stop_s`.
-    Stopped,
-    /// Progress fell back by more than `reverse_tolerance_m` (or the course turned round).
-    Reversed,
-    /// Left the deck corridor before the rear axle left the deck.
-    TurnedOff,
-    /// No GNSS fix and no speed sample for longer than `max_gap_s`, or samples missing.
-    DataGap,
-    /// The stream ended (recording end, processor stopped) mid-crossing.
-    Ended,
-    /// The processor started (or resumed after a gap) with the trailer already on the deck.
-    JoinedLate,
-}
+pub use driveby_wire::report::Outcome;
 
 /// Entry or exit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,16 +43,7 @@ pub struct AxleEvent {
     pub t_ns: u64,
 }
 
-/// GNSS support of one crossing.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct GnssStats {
-    /// Fixes received during the crossing.
-    pub fixes: u32,
-    /// Of those, fixes poorer than `min_fix_type` (dead-reckoned through).
-    pub poor_fixes: u32,
-    /// Longest stretch without a usable fix during the crossing, s.
-    pub max_dead_reckoning_s: f64,
-}
+pub use driveby_wire::report::GnssStats;
 
 /// A finished (or aborted) crossing of one deck.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

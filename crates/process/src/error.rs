@@ -30,14 +30,12 @@ pub enum ProcessError {
         /// Known here.
         supported: i64,
     },
-    /// iceoryx2 failed.
-    #[error("iceoryx2 {what}: {message}")]
-    Ipc {
-        /// The operation.
-        what: &'static str,
-        /// iceoryx2's description.
-        message: String,
-    },
+    /// An iceoryx2 node, service or port failed (which one, and iceoryx2's reason).
+    #[error(transparent)]
+    Ipc(#[from] driveby_wire::ipc_services::IpcError),
+    /// A crossing report could not be read or written (which one, and where).
+    #[error(transparent)]
+    Report(#[from] driveby_wire::report::ReportError),
     /// An I/O error.
     #[error("{what}: {source}")]
     Io {
@@ -50,13 +48,3 @@ pub enum ProcessError {
 
 /// Result with [`ProcessError`].
 pub type Result<T> = std::result::Result<T, ProcessError>;
-
-impl ProcessError {
-    /// An iceoryx2 failure of `what`.
-    pub fn ipc(what: &'static str, err: impl std::fmt::Debug) -> Self {
-        Self::Ipc {
-            what,
-            message: format!("{err:?}"),
-        }
-    }
-}

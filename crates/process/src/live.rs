@@ -11,8 +11,9 @@
 
 use std::time::{Duration, Instant};
 
-use driveby_wire::config::{Iceoryx2Config, ReportServiceConfig, ServiceConfig};
+use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
 use driveby_wire::ipc::{AccelBatch, CrossingReportJson, GnssFix, SpeedSample};
+use driveby_wire::ipc_services::IpcError;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -70,10 +71,6 @@ pub trait LiveHooks {
     fn attached(&mut self, _stats: &LiveStats) {}
 }
 
-fn service_name(name: &str) -> Result<ServiceName> {
-    ServiceName::new(name).map_err(|e| ProcessError::ipc("service name", e))
-}
-
 struct Stream<T: std::fmt::Debug + ZeroCopySend + 'static> {
     sub: Subscriber<Svc, T, ()>,
     listener: Listener<Svc>,
@@ -83,79 +80,76 @@ fn open_stream<T: std::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<Svc>,
     cfg: &ServiceConfig,
 ) -> Result<Stream<T>> {
-    let service = driveby_wire::ipc_services::open_pubsub::<T>(node, cfg)
-        .map_err(|e| ProcessError::ipc("opening a publish-subscribe service", e))?;
+    let service = driveby_wire::ipc_services::open_pubsub::<T>(node, cfg)?;
     let sub = service
         .subscriber_builder()
         .buffer_size(cfg.subscriber_max_buffer_size)
         .create()
-        .map_err(|e| ProcessError::ipc("creating a subscriber", e))?;
-    let event = driveby_wire::ipc_services::open_event(node, cfg)
-        .map_err(|e| ProcessError::ipc("opening an event service", e))?;
+        .map_err(|e| IpcError::new("subscriber", &cfg.service, e))?;
+    let event = driveby_wire::ipc_services::open_event(node, cfg)?;
     let listener = event
         .listener_builder()
         .create()
-        .map_err(|e| ProcessError::ipc("creating a listener", e))?;
+        .map_err(|e| IpcError::new("listener", &cfg.event, e))?;
     Ok(Stream { sub, listener })
 }
 
-/// The `/crossing/report` publisher and its notifier.
+/// The `/crossing/report` publisher and its notifier, opened like every other port through
+/// `driveby_wire::ipc_services` with iceoryx2.toml's `[report]` settings. A subscriber that does
+/// not keep up loses the new report (its buffer is full) and never stalls the processor.
 pub struct ReportPublisher {
     publisher: Publisher<Svc, CrossingReportJson, ()>,
     notifier: Notifier<Svc>,
+    name: String,
+    /// Reports that could not be published.
+    failed: std::cell::Cell<u64>,
 }
 
 impl ReportPublisher {
-    /// Opens (or creates) the report service on `node`.
-    pub fn open(node: &Node<Svc>, cfg: &ReportServiceConfig) -> Result<Self> {
-        let service = node
-            .service_builder(&service_name(&cfg.service)?)
-            .publish_subscribe::<CrossingReportJson>()
-            .subscriber_max_buffer_size(16)
-            .history_size(4)
-            .max_subscribers(8)
-            .max_publishers(2)
-            .open_or_create()
-            .map_err(|e| ProcessError::ipc("opening the report service", e))?;
+    /// Opens (or creates) the report service `cfg` on `node`.
+    pub fn open(node: &Node<Svc>, cfg: &ServiceConfig) -> Result<Self> {
+        let service = driveby_wire::ipc_services::open_pubsub::<CrossingReportJson>(node, cfg)?;
         let publisher = service
             .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
             .create()
-            .map_err(|e| ProcessError::ipc("creating the report publisher", e))?;
-        let event = node
-            .service_builder(&service_name(&cfg.event)?)
-            .event()
-            .open_or_create()
-            .map_err(|e| ProcessError::ipc("opening the report event service", e))?;
+            .map_err(|e| IpcError::new("publisher", &cfg.service, e))?;
+        let event = driveby_wire::ipc_services::open_event(node, cfg)?;
         let notifier = event
             .notifier_builder()
             .create()
-            .map_err(|e| ProcessError::ipc("creating the report notifier", e))?;
+            .map_err(|e| IpcError::new("notifier", &cfg.event, e))?;
         Ok(Self {
             publisher,
             notifier,
+            name: cfg.service.clone(),
+            failed: std::cell::Cell::new(0),
         })
     }
 
-    /// Publishes a report (without its PSD if the whole does not fit).
+    /// Publishes a report (without its PSD if the whole does not fit). A report that cannot be
+    /// written whole is an error and nothing is published: never an empty or cut payload.
     pub fn publish(&self, report: &CrossingReport) -> Result<()> {
-        let json = serde_json::to_string(report).unwrap_or_default();
-        let payload = match CrossingReportJson::new(report.t_exit_ns, &json) {
-            Some(p) => p,
-            None => {
-                let mut slim = report.clone();
-                slim.psd = None;
-                let json = serde_json::to_string(&slim).unwrap_or_default();
-                CrossingReportJson::new(report.t_exit_ns, &json).ok_or_else(|| {
-                    ProcessError::ipc("publishing a report", "report JSON larger than 8 KiB")
-                })?
-            }
-        };
+        let sent = self.send(report);
+        if sent.is_err() {
+            self.failed.set(self.failed.get() + 1);
+        }
+        sent
+    }
+
+    /// Reports [`publish`](Self::publish) refused so far.
+    pub fn failed(&self) -> u64 {
+        self.failed.get()
+    }
+
+    fn send(&self, report: &CrossingReport) -> Result<()> {
+        let payload = CrossingReportJson::from_report(report)?;
         self.publisher
             .send_copy(payload)
-            .map_err(|e| ProcessError::ipc("publishing a report", e))?;
+            .map_err(|e| IpcError::new("publish on", &self.name, e))?;
         self.notifier
             .notify()
-            .map_err(|e| ProcessError::ipc("notifying a report", e))?;
+            .map_err(|e| IpcError::new("notify on", &self.name, e))?;
         Ok(())
     }
 }
@@ -167,7 +161,7 @@ pub fn create_node(name: &str, ice: &Iceoryx2Config) -> Result<Node<Svc>> {
         ice,
         SignalHandlingMode::HandleTerminationRequests,
     )
-    .map_err(|e| ProcessError::ipc("creating the node", e))
+    .map_err(ProcessError::from)
 }
 
 /// One received sample of any input service.
@@ -224,12 +218,12 @@ pub fn run(
         let speed = open_stream::<SpeedSample>(node, &services.speed)?;
         let waitset = WaitSetBuilder::new()
             .create::<Svc>()
-            .map_err(|e| ProcessError::ipc("creating the WaitSet", e))?;
+            .map_err(|e| IpcError::new("WaitSet", "of the input services", e))?;
         let _guards = [&accel.listener, &gnss.listener, &speed.listener]
             .into_iter()
             .map(|l| waitset.attach_notification(l))
             .collect::<std::result::Result<Vec<_>, _>>()
-            .map_err(|e| ProcessError::ipc("attaching a listener", e))?;
+            .map_err(|e| IpcError::new("WaitSet", "attaching an input listener", e))?;
         hooks.attached(&stats);
         let mut last_input = Instant::now();
         let mut had_input = false;
@@ -238,7 +232,7 @@ pub fn run(
         loop {
             let run = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
-                .map_err(|e| ProcessError::ipc("waiting on the WaitSet", e))?;
+                .map_err(|e| IpcError::new("WaitSet", "waiting on the input services", e))?;
             match run {
                 WaitSetRunResult::TerminationRequest => return Ok(LiveExit::Terminate),
                 WaitSetRunResult::Interrupt => return Ok(LiveExit::Interrupt),

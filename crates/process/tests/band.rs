@@ -12,6 +12,7 @@ use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file;
 use driveby_process::report::{CrossingReport, QualityFlag};
 use driveby_vbi::{VehiclePreset, modal_analysis};
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{BridgeEntry, BridgesConfig, ProcessConfig, TrailerConfig};
 
 /// Frequencies of the preset's modes whose kinetic energy lies mostly (> 90 %) in `dofs`.

@@ -48,6 +48,7 @@ fn crossing(r: &mut Draws, rise: f64) -> (f64, f64, f64) {
 
 fn report(i: usize, (value, speed_mps, fall): (f64, f64, f64)) -> CrossingReport {
     CrossingReport {
+        schema_version: driveby_process::report::SCHEMA_VERSION,
         bridge_id: "demo-15m".into(),
         complete: true,
         outcome: Outcome::Complete,

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::Iceoryx2Config;
 use driveby_wire::ipc_services::create_node;
 use iceoryx2::prelude::SignalHandlingMode;

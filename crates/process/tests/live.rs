@@ -11,7 +11,6 @@ use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_message;
 use driveby_process::report::CrossingReport;
 use driveby_wire::config::{Iceoryx2Config, ProcessConfig, TrailerConfig};
-use iceoryx2::prelude::*;
 use support::publisher::{SimPublisher, unique_services};
 use support::{Msg, Run, T0_NS, demo_bridge, simulate, streams};
 
@@ -66,18 +65,16 @@ fn live_report_equals_offline_report() {
         })
         .expect("offline report");
 
-    let (ice, rep) = unique_services("live");
+    let ice = unique_services("live");
     let node = live::create_node("driveby-process-test", &ice).expect("node");
-    let publisher = ReportPublisher::open(&node, &rep).expect("report service");
-    // A subscriber on /crossing/report, as a dashboard would have.
-    let report_sub = node
-        .service_builder(&ServiceName::new(&rep.service).expect("name"))
-        .publish_subscribe::<driveby_wire::ipc::CrossingReportJson>()
-        .subscriber_max_buffer_size(16)
-        .history_size(4)
-        .max_subscribers(8)
-        .max_publishers(2)
-        .open_or_create()
+    let publisher = ReportPublisher::open(&node, &ice.report).expect("report service");
+    // A subscriber on /crossing/report, as a dashboard would have, opened with iceoryx2.toml's
+    // settings as every port does.
+    let report_sub =
+        driveby_wire::ipc_services::open_pubsub::<driveby_wire::ipc::CrossingReportJson>(
+            &node,
+            &ice.report,
+        )
         .expect("open")
         .subscriber_builder()
         .create()

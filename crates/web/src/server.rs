@@ -10,6 +10,7 @@ use axum::Router;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Redirect};
 use axum::routing::{get, post};
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::bridges::{BridgeEntry, BridgesConfig};
 use tokio::sync::watch;
 

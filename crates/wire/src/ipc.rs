@@ -5,6 +5,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::axle::Axle;
+use crate::report::{CrossingReport, ReportError};
 
 /// Samples one [`AccelBatch`] can hold.
 pub const ACCEL_BATCH_CAPACITY: usize = 64;
@@ -362,6 +363,33 @@ impl CrossingReportJson {
     pub fn text(&self) -> Option<&str> {
         let n = (self.len as usize).min(CROSSING_REPORT_JSON_CAPACITY);
         std::str::from_utf8(&self.json[..n]).ok()
+    }
+
+    /// The payload of `report`, written by [`CrossingReport::to_json`]; without its PSD when the
+    /// whole does not fit, an error when even that does not.
+    pub fn from_report(report: &CrossingReport) -> Result<Self, ReportError> {
+        if let Some(p) = Self::new(report.t_exit_ns, &report.to_json()?) {
+            return Ok(p);
+        }
+        let mut slim = report.clone();
+        slim.psd = None;
+        let json = slim.to_json()?;
+        Self::new(report.t_exit_ns, &json).ok_or_else(|| {
+            report.encode_error(format!(
+                "{} bytes of JSON without its PSD, more than the {CROSSING_REPORT_JSON_CAPACITY} \
+                 an iceoryx2 report payload holds",
+                json.len()
+            ))
+        })
+    }
+
+    /// The report it carries; `origin` (the service) names it in errors.
+    pub fn report(&self, origin: &str) -> Result<CrossingReport, ReportError> {
+        let text = self.text().ok_or_else(|| ReportError::Json {
+            origin: origin.to_owned(),
+            message: "payload is not UTF-8".into(),
+        })?;
+        CrossingReport::from_json(text, origin)
     }
 }
 

@@ -7,6 +7,8 @@
 //!   topics, JSON for the rest) and schemas.
 //! - [`mcap_read`]: the one hardened, streaming reader of MCAP recordings.
 //! - [`mcap_write`]: the one writer of MCAP recordings.
+//! - [`report`]: the crossing report (iceoryx2, results store, `analyze --json`, uplink), versioned,
+//!   with its JSON Schema.
 //! - `ipc` (feature `ipc`, on by default): iceoryx2 payload types, `#[repr(C)]` and heap-free.
 //! - [`axle`]: the front/rear axle name shared by all of them.
 //!
@@ -38,6 +40,7 @@ pub mod ipc;
 pub mod ipc_services;
 pub mod mcap_read;
 pub mod mcap_write;
+pub mod report;
 pub mod topics;
 
 /// The committed `firmware-config/driveby.dbc`, for tests and examples; deployed code reads the file.

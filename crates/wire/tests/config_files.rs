@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use driveby_wire::axle::Axle;
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{
     AcquireConfig, ConfigError, Iceoryx2Config, SourceConfig, TrailerConfig,
 };

@@ -5,6 +5,7 @@
 use driveby_wire::DRIVEBY_DBC;
 use driveby_wire::can::{DbcLoadError, TypedCodec};
 use driveby_wire::config::AcquireConfig;
+use driveby_wire::config::ConfigFile;
 
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("driveby-dbc-{}-{name}", std::process::id()));

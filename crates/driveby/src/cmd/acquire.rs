@@ -22,6 +22,7 @@ use driveby_acquire::source::sim::{SimSettings, SimSource};
 use driveby_acquire::source::socket::SocketCanSource;
 use driveby_acquire::source::{FrameSource, now_ns, sim_route};
 use driveby_wire::can::TypedCodec;
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{
     AcquireConfig, BridgesConfig, Iceoryx2Config, SourceConfig, TrailerConfig,
 };

@@ -10,8 +10,8 @@ use clap::Args;
 use driveby_acquire::utc_rfc3339_ms;
 use driveby_process::processor::{Output, Processor};
 use driveby_process::recording::feed_file_with;
-use driveby_process::report::CrossingReport;
 use driveby_process::store::Store;
+use driveby_wire::report::CrossingReport;
 
 use crate::cmd::input_check;
 use crate::exit_code::Code;

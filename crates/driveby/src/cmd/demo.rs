@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use driveby_process::store::{HistoryRow, Store};
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{BridgesConfig, Iceoryx2Config};
 
 use crate::cmd::report;

@@ -106,7 +106,11 @@ impl LiveHooks for Hooks<'_> {
             Output::Report(r) => {
                 log_report(r);
                 if let Err(e) = self.publisher.publish(r) {
-                    tracing::warn!(error = %e, "could not publish the crossing report");
+                    tracing::warn!(
+                        error = %e,
+                        failed = self.publisher.failed(),
+                        "could not publish the crossing report"
+                    );
                 }
                 if !self.writer.submit(r) {
                     tracing::warn!("results store queue full: report not stored");
@@ -165,6 +169,11 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
     let ice = files.iceoryx2(args.iceoryx2.as_deref())?;
     let db = files.db(args.db.as_deref());
     let config = &files.config;
+    if let Some(path) = args.config.as_deref() {
+        for d in config.deprecations(&path.display().to_string()) {
+            tracing::warn!("{d}");
+        }
+    }
     let mut processor = Processor::new(&bridges.bridges, &trailer, config);
     // Stored baselines go on; stored crossings, replayed again, change no baseline.
     let stored = Store::open(&db)
@@ -188,7 +197,8 @@ pub fn run(args: &ProcessArgs) -> Result<()> {
     let writer = StoreWriter::spawn(&db, config.store.queue)
         .with_context(|| format!("starting the store writer on {}", db.display()))?;
     let node = live::create_node(&config.service.node_name, &ice).context("iceoryx2 node")?;
-    let publisher = ReportPublisher::open(&node, &config.service).context("report service")?;
+    let publisher =
+        ReportPublisher::open(&node, &config.report_service(&ice)).context("report service")?;
     let mut hooks = Hooks {
         publisher,
         writer: &writer,

@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 use driveby_wire::can::TypedCodec;
+use driveby_wire::config::ConfigFile;
 use driveby_wire::config::{AcquireConfig, Iceoryx2Config};
 use serde::Serialize;
 

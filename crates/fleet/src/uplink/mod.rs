@@ -91,11 +91,14 @@ pub fn envelope(
             row.bridge_id
         ));
     }
+    crate::envelope::check_report(
+        &row.report_json,
+        &row.bridge_id,
+        row.t_enter_ns,
+        &format!("results store crossing {}", row.row),
+    )?;
     let report = serde_json::value::RawValue::from_string(row.report_json.clone())
         .map_err(|e| format!("report_json is not JSON: {e}"))?;
-    if !report.get().starts_with('{') {
-        return Err("report_json is not a JSON object".into());
-    }
     Ok(ReportEnvelope {
         schema: SCHEMA.into(),
         fleet: fleet.to_owned(),

@@ -126,7 +126,7 @@ impl Store {
     /// Stores one report unless the same crossing (bridge and entry time) is stored already;
     /// `None` for a duplicate, which changes nothing.
     pub fn insert_if_new(&mut self, r: &CrossingReport) -> Result<Option<i64>> {
-        let json = serde_json::to_string(r).map_err(|e| ProcessError::Window(e.to_string()))?;
+        let json = r.to_json()?;
         let tx = self.conn.transaction()?;
         let added = tx.execute(
             "INSERT INTO crossings (bridge_id, t_enter_ns, t_exit_ns, outcome, complete, direction,
@@ -326,7 +326,8 @@ impl Store {
         Ok(rows.collect::<rusqlite::Result<Vec<_>>>()?)
     }
 
-    /// The full report of crossing `id`.
+    /// The full report of crossing `id`; an error naming the row when its JSON is no report
+    /// this program reads.
     pub fn report(&self, id: i64) -> Result<Option<CrossingReport>> {
         let json: Option<String> = self
             .conn
@@ -336,7 +337,9 @@ impl Store {
                 |r| r.get(0),
             )
             .optional()?;
-        Ok(json.and_then(|j| serde_json::from_str(&j).ok()))
+        json.map(|j| CrossingReport::from_json(&j, &format!("results store crossing {id}")))
+            .transpose()
+            .map_err(ProcessError::from)
     }
 
     /// `PRAGMA integrity_check` is "ok".
@@ -349,10 +352,7 @@ impl Store {
 }
 
 fn outcome_name(r: &CrossingReport) -> String {
-    serde_json::to_value(r.outcome)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_owned))
-        .unwrap_or_default()
+    r.outcome.name().to_owned()
 }
 
 enum Job {

@@ -102,9 +102,9 @@ impl SimPublisher {
     }
 }
 
-/// The services of the default `iceoryx2.toml` (and a report service) under a prefix unique to
-/// this process and `tag`, so parallel tests do not share them.
-pub fn unique_services(tag: &str) -> (Iceoryx2Config, driveby_wire::config::ReportServiceConfig) {
+/// The services of the default `iceoryx2.toml` (the report service included) under a prefix
+/// unique to this process and `tag`, so parallel tests do not share them.
+pub fn unique_services(tag: &str) -> Iceoryx2Config {
     let prefix = format!("test-{tag}-{}", std::process::id());
     let mut ice = Iceoryx2Config::default();
     for s in [
@@ -112,25 +112,18 @@ pub fn unique_services(tag: &str) -> (Iceoryx2Config, driveby_wire::config::Repo
         &mut ice.gnss,
         &mut ice.speed,
         &mut ice.health,
+        &mut ice.report,
     ] {
         s.service = format!("{prefix}/{}", s.service);
         s.event = format!("{prefix}/{}", s.event);
     }
-    let mut rep = driveby_wire::config::ReportServiceConfig::default();
-    rep.service = format!("{prefix}/{}", rep.service);
-    rep.event = format!("{prefix}/{}", rep.event);
-    (ice, rep)
+    ice
 }
 
 /// `ice` as the text of an iceoryx2.toml, for child processes started by tests.
 pub fn iceoryx2_toml(ice: &Iceoryx2Config) -> String {
     let mut text = format!("node_name = {:?}\n\n", ice.node_name);
-    for (name, s) in [
-        ("accel", &ice.accel),
-        ("gnss", &ice.gnss),
-        ("speed", &ice.speed),
-        ("health", &ice.health),
-    ] {
+    for (name, s) in ice.services() {
         text += &format!(
             "[{name}]\nservice = {:?}\nevent = {:?}\nsubscriber_max_buffer_size = {}\n\
              history_size = {}\nmax_subscribers = {}\nmax_publishers = {}\n\n",

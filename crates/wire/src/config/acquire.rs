@@ -6,7 +6,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, ConfigError, parse_toml, read};
+use super::{Check, ConfigError, ConfigFile};
 
 /// The daemon's configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -228,22 +228,17 @@ impl Default for AcquireConfig {
     }
 }
 
+impl ConfigFile for AcquireConfig {
+    fn check(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate(origin)
+    }
+
+    fn relative_to(&mut self, base: &Path) {
+        self.resolve_paths(base);
+    }
+}
+
 impl AcquireConfig {
-    /// Reads, parses and validates an acquire.toml, making relative paths relative to its folder.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        let mut cfg = Self::from_toml_str(&read(path)?, &path.display().to_string())?;
-        cfg.resolve_paths(path.parent().unwrap_or(Path::new(".")));
-        Ok(cfg)
-    }
-
-    /// Parses and validates TOML text; paths stay as written.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = parse_toml(text, origin)?;
-        cfg.validate(origin)?;
-        Ok(cfg)
-    }
-
     /// Makes every relative path relative to `base` instead of the working directory.
     pub fn resolve_paths(&mut self, base: &Path) {
         let fix = |p: &mut PathBuf| {

@@ -8,12 +8,10 @@
 //! Over a few hundred metres an equirectangular projection about the deck start is accurate to
 //! millimetres, which is all a crossing detector needs.
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use super::trailer::TrailerResonances;
-use super::{Check, ConfigError, parse_toml, read};
+use super::{Check, ConfigError, ConfigFile, parse_toml};
 
 /// Half-width of the default band around the expected f1 where no trailer resonance is near,
 /// as a fraction of f1.
@@ -218,20 +216,13 @@ impl Default for BridgesConfig {
 /// The committed firmware-config/bridges.toml, for defaults and tests.
 pub const DEMO_BRIDGES: &str = include_str!("../../../../firmware-config/bridges.toml");
 
+impl ConfigFile for BridgesConfig {
+    fn check(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate(origin)
+    }
+}
+
 impl BridgesConfig {
-    /// Reads and validates a bridges file.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
-    /// Parses and validates bridges.toml text; `origin` names it in errors.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = parse_toml(text, origin)?;
-        cfg.validate(origin)?;
-        Ok(cfg)
-    }
-
     /// Checks every bridge.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Check { origin };

@@ -1,12 +1,13 @@
 //! iceoryx2.toml: the shared-memory services between `driveby acquire` and `driveby process`,
-//! with the buffer sizes each needs. Each publish-subscribe service has a paired event service,
-//! because an iceoryx2 WaitSet wakes on a Listener, not on a Subscriber.
+//! and the processor's crossing reports, with the buffer sizes each needs. Each publish-subscribe
+//! service has a paired event service, because an iceoryx2 WaitSet wakes on a Listener, not on a
+//! Subscriber.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, ConfigError, parse_toml, read};
+use super::{Check, ConfigError, ConfigFile};
 
 /// All services and the node name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +33,19 @@ pub struct Iceoryx2Config {
     pub speed: ServiceConfig,
     /// Node health (`NodeHealth`).
     pub health: ServiceConfig,
+    /// Crossing reports of `driveby process` (`CrossingReportJson`); the built-in settings when
+    /// absent (files written before it was here).
+    #[serde(default = "report_service")]
+    pub report: ServiceConfig,
+}
+
+fn report_service() -> ServiceConfig {
+    ServiceConfig {
+        history_size: 4,
+        max_subscribers: 8,
+        max_publishers: 2,
+        ..ServiceConfig::new("driveby/crossing/report", 16)
+    }
 }
 
 /// One publish-subscribe service and its event service.
@@ -75,6 +89,7 @@ impl Default for Iceoryx2Config {
             gnss: ServiceConfig::new("driveby/gnss/fix", 128),
             speed: ServiceConfig::new("driveby/vehicle/speed", 128),
             health: ServiceConfig::new("driveby/acquire/health", 16),
+            report: report_service(),
         }
     }
 }
@@ -105,27 +120,21 @@ fn valid_root(path: &Path) -> bool {
         })
 }
 
+impl ConfigFile for Iceoryx2Config {
+    fn check(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate(origin)
+    }
+}
+
 impl Iceoryx2Config {
-    /// Reads, parses and validates an iceoryx2.toml.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
-    /// Parses and validates TOML text; `origin` names it in errors.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = parse_toml(text, origin)?;
-        cfg.validate(origin)?;
-        Ok(cfg)
-    }
-
     /// The services with their TOML table names.
-    pub fn services(&self) -> [(&'static str, &ServiceConfig); 4] {
+    pub fn services(&self) -> [(&'static str, &ServiceConfig); 5] {
         [
             ("accel", &self.accel),
             ("gnss", &self.gnss),
             ("speed", &self.speed),
             ("health", &self.health),
+            ("report", &self.report),
         ]
     }
 

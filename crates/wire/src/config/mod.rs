@@ -58,6 +58,32 @@ pub enum ConfigError {
     },
 }
 
+/// A configuration file of firmware-config/: read, parsed and validated the same way for every
+/// file, with errors that name the file and the key ([`ConfigError`]). A type gives its checks
+/// (and, if it has paths, how they follow the file's folder); the loading is this trait's.
+pub trait ConfigFile: DeserializeOwned {
+    /// Checks every value; `origin` names the file in errors.
+    fn check(&self, origin: &str) -> Result<(), ConfigError>;
+
+    /// Makes the paths read from a file relative to its folder `base` (none by default).
+    fn relative_to(&mut self, _base: &Path) {}
+
+    /// Parses and validates TOML text; `origin` names it in errors; paths stay as written.
+    fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = parse_toml(text, origin)?;
+        cfg.check(origin)?;
+        Ok(cfg)
+    }
+
+    /// Reads, parses and validates a file; relative paths in it are relative to its folder.
+    fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        let mut cfg = Self::from_toml_str(&read(path)?, &path.display().to_string())?;
+        cfg.relative_to(path.parent().unwrap_or(Path::new(".")));
+        Ok(cfg)
+    }
+}
+
 /// Parses TOML `text`; `origin` names it in errors.
 pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|e| ConfigError::Parse {

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, ConfigError, parse_toml, read};
+use super::{Check, ConfigError, ConfigFile, Iceoryx2Config, ServiceConfig};
 
 /// The whole process.toml.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -114,18 +114,44 @@ pub struct StoreConfig {
     pub queue: usize,
 }
 
-/// Where each crossing report is published.
+/// The processor's iceoryx2 node. The report service it publishes on is set in iceoryx2.toml
+/// `[report]`, like every other service.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReportServiceConfig {
     /// iceoryx2 node name of the processor.
     pub node_name: String,
-    /// Publish-subscribe service of `/crossing/report`.
-    pub service: String,
-    /// Its event service.
-    pub event: String,
+    /// Deprecated: the report service's name, now iceoryx2.toml `report.service`. Still honoured
+    /// (over iceoryx2.toml) so that an old process.toml keeps its names, with a warning
+    /// ([`ProcessConfig::deprecations`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub service: Option<String>,
+    /// Deprecated: the report event service's name, now iceoryx2.toml `report.event`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub event: Option<String>,
     /// Without any input for this long the subscriptions are re-opened, s.
     pub stale_after_s: f64,
+}
+
+/// A key of an old process.toml that still works but belongs elsewhere now.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Deprecation {
+    /// The file.
+    pub origin: String,
+    /// Dotted key, e.g. `service.service`.
+    pub key: &'static str,
+    /// Where it belongs now.
+    pub instead: &'static str,
+}
+
+impl std::fmt::Display for Deprecation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} is deprecated: set {} instead (the value here is still used, over that file's)",
+            self.origin, self.key, self.instead
+        )
+    }
 }
 
 impl Default for ProcessConfig {
@@ -207,27 +233,20 @@ impl Default for ReportServiceConfig {
     fn default() -> Self {
         Self {
             node_name: "driveby-process".into(),
-            service: "driveby/crossing/report".into(),
-            event: "driveby/crossing/report/event".into(),
+            service: None,
+            event: None,
             stale_after_s: 5.0,
         }
     }
 }
 
+impl ConfigFile for ProcessConfig {
+    fn check(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate(origin)
+    }
+}
+
 impl ProcessConfig {
-    /// Reads, parses and validates a process.toml.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
-    /// Parses and validates TOML text; `origin` names it in errors.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = parse_toml(text, origin)?;
-        cfg.validate(origin)?;
-        Ok(cfg)
-    }
-
     /// Checks every range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Check { origin };
@@ -322,13 +341,15 @@ impl ProcessConfig {
             "1 to 1000000",
         )?;
         let s = &self.service;
-        for (key, name) in [
-            ("service.node_name", &s.node_name),
-            ("service.service", &s.service),
-            ("service.event", &s.event),
-        ] {
+        let names = [
+            ("service.node_name", Some(&s.node_name)),
+            ("service.service", s.service.as_ref()),
+            ("service.event", s.event.as_ref()),
+        ];
+        for (key, name) in names {
+            let Some(name) = name else { continue };
             c.require(
-                super::iceoryx::valid_name(name) && s.service != s.event,
+                super::iceoryx::valid_name(name) && (s.service.is_none() || s.service != s.event),
                 key,
                 format!("\"{name}\""),
                 "1 to 255 characters from A-Z a-z 0-9 / _ - ., service and event distinct",
@@ -336,6 +357,45 @@ impl ProcessConfig {
         }
         c.range("service.stale_after_s", s.stale_after_s, 0.1, 3600.0)?;
         Ok(())
+    }
+
+    /// The keys of this file (read from `origin`) that still work but belong elsewhere now;
+    /// the processor logs each as a warning.
+    pub fn deprecations(&self, origin: &str) -> Vec<Deprecation> {
+        let s = &self.service;
+        [
+            (
+                s.service.is_some(),
+                "service.service",
+                "report.service in iceoryx2.toml",
+            ),
+            (
+                s.event.is_some(),
+                "service.event",
+                "report.event in iceoryx2.toml",
+            ),
+        ]
+        .into_iter()
+        .filter(|(present, ..)| *present)
+        .map(|(_, key, instead)| Deprecation {
+            origin: origin.to_owned(),
+            key,
+            instead,
+        })
+        .collect()
+    }
+
+    /// The report service: iceoryx2.toml's `[report]`, with the names a deprecated process.toml
+    /// `[service]` still sets.
+    pub fn report_service(&self, ice: &Iceoryx2Config) -> ServiceConfig {
+        let mut report = ice.report.clone();
+        if let Some(service) = &self.service.service {
+            report.service.clone_from(service);
+        }
+        if let Some(event) = &self.service.event {
+            report.event.clone_from(event);
+        }
+        report
     }
 
     /// `path` from this file resolved against the folder `base` it was read from.
@@ -373,5 +433,39 @@ mod tests {
         let err = ProcessConfig::from_toml_str("[detector]\nspeed = 1.0\n", "p.toml")
             .expect_err("unknown key");
         assert!(err.to_string().contains("speed"), "{err}");
+    }
+
+    #[test]
+    fn an_old_report_service_section_loads_is_honoured_and_named_as_deprecated() {
+        let old = "[service]\nnode_name = \"p\"\nservice = \"old/report\"\n\
+                   event = \"old/report/event\"\nstale_after_s = 2.0\n";
+        let cfg = ProcessConfig::from_toml_str(old, "/etc/driveby/process.toml").expect("loads");
+        let ice = Iceoryx2Config::default();
+        let report = cfg.report_service(&ice);
+        assert_eq!(
+            (report.service.as_str(), report.event.as_str()),
+            ("old/report", "old/report/event")
+        );
+        // Every other setting is iceoryx2.toml's.
+        assert_eq!(
+            report.subscriber_max_buffer_size,
+            ice.report.subscriber_max_buffer_size
+        );
+        let warnings: Vec<String> = cfg
+            .deprecations("/etc/driveby/process.toml")
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert!(
+            warnings[0].starts_with("/etc/driveby/process.toml: service.service is deprecated")
+                && warnings[0].contains("report.service in iceoryx2.toml"),
+            "{warnings:?}"
+        );
+        assert!(warnings[1].contains("service.event"), "{warnings:?}");
+        // The committed file has none, and the report service is iceoryx2.toml's alone.
+        let new = ProcessConfig::from_toml_str(COMMITTED_PROCESS, "process.toml").expect("valid");
+        assert!(new.deprecations("process.toml").is_empty());
+        assert_eq!(new.report_service(&ice), ice.report);
     }
 }

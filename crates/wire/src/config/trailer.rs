@@ -3,11 +3,9 @@
 //! and static loads (for the processor's excitation-normalised damping indicator), and the
 //! trailer's own resonances (which the analysis band keeps clear of, crate::config::bridges).
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
-use super::{Check, ConfigError, parse_toml, read};
+use super::{Check, ConfigError, ConfigFile};
 use crate::axle::Axle;
 
 /// The truck-trailer preset's trailer body mode and axle hop, Hz ([`TrailerResonances`]).
@@ -257,20 +255,13 @@ impl Default for TrailerConfig {
     }
 }
 
+impl ConfigFile for TrailerConfig {
+    fn check(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate(origin)
+    }
+}
+
 impl TrailerConfig {
-    /// Reads, parses and validates a trailer.toml.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
-    /// Parses and validates TOML text; `origin` names it in errors.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = parse_toml(text, origin)?;
-        cfg.validate(origin)?;
-        Ok(cfg)
-    }
-
     /// Checks ranges and that each axle has exactly one node.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Check { origin };
