@@ -43,6 +43,14 @@ pub struct StudyArgs {
     /// Worker threads; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Detection study: the bridge's seasonal frequency swing, percent (amplitude of the
+    /// yearly cosine; the plan's when absent).
+    #[arg(long)]
+    pub season_percent: Option<f64>,
+    /// Detection study: trials per world and cell (the plan's when absent; fewer is a reduced
+    /// run, and its report says so).
+    #[arg(long)]
+    pub trials: Option<usize>,
 }
 
 /// Runs the named study.
@@ -59,8 +67,8 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             seed: args.seed,
             quick: args.quick,
             jobs: args.jobs,
-            season_percent: None,
-            trials: None,
+            season_percent: args.season_percent,
+            trials: args.trials,
         }),
         other => bail!("unknown study `{other}`; available: paper, detection"),
     }
