@@ -12,9 +12,9 @@ mod bridge_args;
 mod cmd;
 mod crossing_csv;
 mod logging;
-mod process_files;
 #[cfg(feature = "plots")]
 mod plot_style;
+mod process_files;
 
 use std::process::ExitCode;
 
