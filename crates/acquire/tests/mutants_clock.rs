@@ -224,7 +224,8 @@ fn a_node_reset_reports_its_estimated_loss() {
         matches!(d, Discontinuity::Backwards { back_by: 5600, .. }),
         "{d:?}"
     );
-    assert!((59..=61).contains(&d.missing()), "{d:?}");
+    // Jitter stays below 300 us, under half a sample, so the estimate rounds to the truth.
+    assert_eq!(d.missing(), 60, "{d:?}");
     // The model restarted on the new counter: the frames that follow carry on without a break,
     // and after a second of them the sample times are as good as before the reset.
     let mut worst: f64 = 0.0;
@@ -280,4 +281,22 @@ fn a_change_of_drift_is_tracked_within_the_fitting_window() {
         "{}",
         clock.rate_hz()
     );
+}
+
+#[test]
+fn a_frame_earlier_than_the_line_lowers_it_at_once() {
+    // The first frame is held 2 ms on the bus; the next arrives on time. The line may not stay
+    // above a frame that exists: from the second frame on, the times are right, without waiting
+    // for the first block's fit.
+    let cfg = ClockConfig::default();
+    let mut clock = NodeClock::new(cfg);
+    let mut node = Node::new(0.0, cfg.latency_ns, 18);
+    let t = node.rx(0, 2e6);
+    clock.observe(0, 3, t);
+    for i in 1..10u64 {
+        let t = node.rx(i, 0.0);
+        clock.observe((3 * i) as u16, 3, t);
+        let err = frame_error(&clock, &node, i, 0.0);
+        assert!(err < 350e3, "frame {i}: {err} ns");
+    }
 }
