@@ -122,8 +122,8 @@ fn main() {
             chunk_size: 16 * 1024,
             ..WriterOptions::default()
         };
-        let mut w = RecordingWriter::new(std::io::Cursor::new(Vec::new()), options)
-            .expect("writer");
+        let mut w =
+            RecordingWriter::new(std::io::Cursor::new(Vec::new()), options).expect("writer");
         let mut hour = new_hour();
         hour.for_each_block(|msgs| {
             for m in msgs {
