@@ -40,13 +40,23 @@ def health_lines(log):
     return first, last
 
 
+def frames_in(channel, schema, message, factory):
+    """Frames one /can/frames message holds: a protobuf batch holds many, an old JSON one."""
+    if channel.message_encoding == "protobuf":
+        return len(factory.decoder_for(channel.message_encoding, schema)(message.data).id)
+    return 1
+
+
 def frames(paths):
+    from mcap_protobuf.decoder import DecoderFactory
+
+    factory = DecoderFactory()
     n, last_t = 0, None
     for p in paths:
         with open(p, "rb") as f:
-            for _schema, channel, message in make_reader(f).iter_messages():
+            for schema, channel, message in make_reader(f).iter_messages():
                 if channel.topic == "/can/frames":
-                    n += 1
+                    n += frames_in(channel, schema, message, factory)
                     last_t = message.log_time if last_t is None else max(last_t, message.log_time)
     return n, last_t
 

@@ -44,12 +44,17 @@ pub struct AnalyzeArgs {
 }
 
 /// The JSON line of one report: the report plus the file it came from and the truth damping.
-pub fn report_json(report: &CrossingReport, file: &str, with_psd: bool) -> serde_json::Value {
+pub fn report_json(
+    report: &CrossingReport,
+    file: &str,
+    with_psd: bool,
+) -> serde_json::Result<serde_json::Value> {
     let mut r = report.clone();
     if !with_psd {
         r.psd = None;
     }
-    let mut v = serde_json::to_value(&r).unwrap_or(serde_json::Value::Null);
+    // A report that cannot be encoded is an error, never a `null` line.
+    let mut v = serde_json::to_value(&r)?;
     if let Some(obj) = v.as_object_mut() {
         obj.insert("file".into(), file.into());
         obj.insert(
@@ -57,7 +62,7 @@ pub fn report_json(report: &CrossingReport, file: &str, with_psd: bool) -> serde
             report.truth.as_ref().map(|t| t.damping).into(),
         );
     }
-    v
+    Ok(v)
 }
 
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
@@ -108,7 +113,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             }
             count += 1;
             if args.json {
-                emit(report_json(&r, file, args.psd).to_string())?;
+                emit(report_json(&r, file, args.psd)?.to_string())?;
             } else {
                 let opt =
                     |x: Option<f64>, p: usize| x.map_or("-".to_owned(), |v| format!("{v:.p$e}"));
