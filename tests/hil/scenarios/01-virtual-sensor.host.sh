@@ -29,8 +29,12 @@ window = lambda r: (r["t_exit_ns"] - r["t_enter_ns"]) / 1e6
 print(f"check: live over vcan vs analyze of the simulated crossing: peak_psd {rel(l['peak_psd'], o['peak_psd']):.1%}, "
       f"band_power {rel(l['band_power'], o['band_power']):.1%}, peak_freq {abs(l['peak_freq_hz'] - o['peak_freq_hz']):.3f} Hz, "
       f"crossing {window(l):.1f} vs {window(o):.1f} ms (tolerance 25 %, one bin)")
-# The daemon's recording holds exactly what the processor received: floating-point agreement.
+# The daemon's recording holds what the processor received, to float32: the processor gets each
+# sample as the f64 the DBC's scaling gives, the recording stores it as float32 (protobuf), whose
+# relative rounding (6e-8) is far below the node's 16-bit quantum. So the indicators agree to
+# 1e-6, not bit for bit; anything beyond that is a different window or different samples.
 for key in ("peak_psd", "band_power", "peak_freq_hz"):
-    assert rel(l[key], r[key]) < 1e-9, f"{key}: live {l[key]} vs recording {r[key]}"
-print("check: live report equals analyze of the daemon's own recording (1e-9)")
+    assert rel(l[key], r[key]) < 1e-6, f"{key}: live {l[key]} vs recording {r[key]}"
+worst = max(rel(l[k], r[k]) for k in ("peak_psd", "band_power", "peak_freq_hz"))
+print(f"check: live report equals analyze of the daemon's own recording to float32 ({worst:.1e}, tolerance 1e-6)")
 PY

@@ -4,10 +4,14 @@
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/../../.." && pwd)"
 python3 - "$OUT" "$repo/firmware-config/driveby.dbc" <<'PY'
-import glob, json, sys, pathlib
+import glob, json, struct, sys, pathlib
 import cantools
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 out, dbc = pathlib.Path(sys.argv[1]), sys.argv[2]
+factory = DecoderFactory()
+# The recorded samples are float32 (protobuf), so cantools' values are compared rounded to float32.
+f32 = lambda x: struct.unpack("<f", struct.pack("<f", x))[0]
 log = []
 for line in (out / "capture.log").read_text().splitlines():
     _, iface, frame = line.split()
@@ -17,6 +21,15 @@ frames, accel = [], {"front": [], "rear": []}
 for path in sorted(glob.glob(str(out / "daemon" / "*.mcap"))):
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages(topics=["/can/frames", "/trailer/accel"]):
+            if channel.message_encoding == "protobuf":
+                m = factory.decoder_for(channel.message_encoding, schema)(message.data)
+                if channel.topic == "/can/frames":
+                    flags = list(m.flags) or [0] * len(m.data)
+                    frames.extend((i, bool(fl & 1), d.hex().upper())
+                                  for i, fl, d in zip(m.id, flags, m.data))
+                else:
+                    accel[m.axle].extend(m.samples_mps2)
+                continue
             m = json.loads(message.data)
             if channel.topic == "/can/frames":
                 frames.append((m["id"], m["extended"], m["data_hex"].upper()))
@@ -34,8 +47,8 @@ for ident, axle in ((0x110, "front"), (0x111, "rear")):
     ours = accel[axle]
     theirs = decoded[ident]
     assert len(ours) == len(theirs), f"{axle}: {len(ours)} samples vs cantools {len(theirs)}"
-    worst = max(abs(a - b) for a, b in zip(ours, theirs))
+    worst = max(abs(a - f32(b)) for a, b in zip(ours, theirs))
     assert worst < 1e-9, f"{axle}: worst difference {worst}"
 print(f"check: cantools decodes the capture with driveby.dbc to the daemon's samples "
-      f"({len(decoded[0x110])} + {len(decoded[0x111])} samples, exact)")
+      f"({len(decoded[0x110])} + {len(decoded[0x111])} samples, exact to the recording's float32)")
 PY

@@ -5,7 +5,14 @@ set -euo pipefail
 python3 - "$OUT" <<'PY'
 import glob, json, sys, pathlib
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 out = pathlib.Path(sys.argv[1])
+factory = DecoderFactory()
+def frames_in(schema, channel, message):
+    """Frames one /can/frames message holds: a protobuf batch many, an old JSON message one."""
+    if channel.message_encoding == "protobuf":
+        return len(factory.decoder_for(channel.message_encoding, schema)(message.data).id)
+    return 1
 daemon = [json.loads(l) for l in (out / "daemon.log").read_text().splitlines() if l.startswith("{")]
 def fields(e): return e.get("fields", e)
 finished = [fields(e) for e in daemon if fields(e).get("message") == "acquisition finished"]
@@ -25,7 +32,7 @@ print("check: the daemon reported the rear node silent")
 recorded = 0
 for path in sorted(glob.glob(str(out / "daemon" / "*.mcap"))):
     with open(path, "rb") as f:
-        recorded += sum(1 for _ in make_reader(f).iter_messages(topics=["/can/frames"]))
+        recorded += sum(frames_in(*m) for m in make_reader(f).iter_messages(topics=["/can/frames"]))
 # Error frames are counted but carry no data for /can/frames.
 accepted = fin["frames"] - last["error_frames"]
 assert recorded == accepted, f"recording holds {recorded} frames, the daemon accepted {accepted} data frames"
