@@ -119,8 +119,11 @@ fn analyze_memory_does_not_grow_with_the_recording() {
     }
     let (small, long) = (figures[0], figures[1]);
     let grew = long.1.saturating_sub(small.1);
+    // Holding the recording would grow the peak by more than the extra file size (the parsed
+    // samples outweigh the compressed bytes); allocator and page noise is a few hundred KB,
+    // which a tenth of the ~2 MB difference did not always cover. So: under half.
     assert!(
-        grew * 10 < long.0 - small.0,
+        grew * 2 < long.0 - small.0,
         "peak RSS grew {grew} bytes for {} more bytes of recording",
         long.0 - small.0
     );
