@@ -4,7 +4,9 @@
 //! of 5 % false alarms per bridge per year evaluated daily (`alarm_rate` 0.05 / 365)?
 //!
 //! The crossings are the indicator-level simulated fleets of tests/synth (each trailer its own
-//! level, the scatter and the expected fall of docs/study-detection's processor indicator), not
+//! level, the scatter and the expected fall of docs/study-detection's processor indicator), at
+//! two change sizes: the nominal one and the smaller one the full detection run measured
+//! (`synth::STUDY_DELTA`); not
 //! vbi-simulated crossings through the processor: a trial is up to 130 crossings per trailer
 //! and the table needs thousands of trials, hours of simulation per K on this machine. Each
 //! trailer's history: 50 baseline crossings, 20 more before the change (monitoring in steady
@@ -23,7 +25,13 @@ const DAYS: usize = 60;
 
 /// The first day (1-based) after the change on which the bridge's Z passes the alarm threshold
 /// for a bridge crossed by `k` trailers, or `None` within [`DAYS`].
-fn days_to_alarm(k: usize, bridge: usize, seed: u64, cfg: &StatConfig) -> Option<usize> {
+fn days_to_alarm(
+    k: usize,
+    bridge: usize,
+    seed: u64,
+    delta: f64,
+    cfg: &StatConfig,
+) -> Option<usize> {
     let mut rng = Rng::new(seed);
     let threshold = alarm_threshold(cfg);
     let mut histories: Vec<(f64, Vec<driveby_fleet::statistic::Usable>)> = (0..k)
@@ -38,7 +46,7 @@ fn days_to_alarm(k: usize, bridge: usize, seed: u64, cfg: &StatConfig) -> Option
     for day in 1..=DAYS {
         let mut p = Vec::with_capacity(k);
         for (t, (level, h)) in histories.iter_mut().enumerate() {
-            h.push(crossing(&mut rng, bridge % 7, *level, 1.0, 1.0));
+            h.push(crossing(&mut rng, bridge % 7, *level, delta, 1.0));
             let s = trailer_stat(&format!("b{bridge}/t{t}/d{day}"), h, cfg);
             p.extend(s.p_value);
         }
@@ -69,28 +77,34 @@ fn days_until_a_two_to_three_percent_change_is_flagged_for_1_5_and_20_trailers()
         .and_then(|v| v.parse().ok())
         .unwrap_or(100);
     println!(
-        "| trailers K | trials | flagged within {DAYS} days | median days | 90 % of bridges flagged by day |"
+        "| change size | trailers K | trials | flagged within {DAYS} days | median days | 90 % of bridges flagged by day |"
     );
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|");
     let mut medians = Vec::new();
-    for k in [1usize, 5, 20] {
-        let days: Vec<Option<usize>> = (0..trials)
-            .map(|b| days_to_alarm(k, b, 1000 * k as u64 + b as u64, &cfg))
-            .collect();
-        let found = days.iter().filter(|d| d.is_some()).count();
-        println!(
-            "| {k} | {trials} | {found} ({:.0} %) | {} | {} |",
-            100.0 * found as f64 / trials as f64,
-            quantile(&days, 0.5),
-            quantile(&days, 0.9),
-        );
-        let mut d: Vec<usize> = days.iter().map(|d| d.unwrap_or(DAYS + 1)).collect();
-        d.sort_unstable();
-        medians.push(d[d.len() / 2]);
+    for (name, delta) in [
+        ("nominal (delta 1)", 1.0),
+        ("as the detection study measured", synth::STUDY_DELTA),
+    ] {
+        let mut of_delta = Vec::new();
+        for k in [1usize, 5, 20] {
+            let days: Vec<Option<usize>> = (0..trials)
+                .map(|b| days_to_alarm(k, b, 1000 * k as u64 + b as u64, delta, &cfg))
+                .collect();
+            let found = days.iter().filter(|d| d.is_some()).count();
+            println!(
+                "| {name} | {k} | {trials} | {found} ({:.0} %) | {} | {} |",
+                100.0 * found as f64 / trials as f64,
+                quantile(&days, 0.5),
+                quantile(&days, 0.9),
+            );
+            let mut d: Vec<usize> = days.iter().map(|d| d.unwrap_or(DAYS + 1)).collect();
+            d.sort_unstable();
+            of_delta.push(d[d.len() / 2]);
+        }
+        medians.push(of_delta);
     }
     // More trailers never take longer: the evidence adds up across them.
-    assert!(
-        medians[0] >= medians[1] && medians[1] >= medians[2],
-        "{medians:?}"
-    );
+    for m in &medians {
+        assert!(m[0] >= m[1] && m[1] >= m[2], "{medians:?}");
+    }
 }

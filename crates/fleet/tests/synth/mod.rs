@@ -35,6 +35,15 @@ impl Rng {
 /// Scatter of the indicator away from the cancellation speed.
 pub const SIGMA: f64 = 0.4;
 
+/// The `delta` that gives a 2 % -> 3 % change the size the full held-out detection run
+/// (docs/study-detection, 80 trials per world and cell, with its seasons, loads, tyres, speeds
+/// and GNSS error) measured for the shipped indicator. Its detection at 5, 10 and 15 crossings
+/// per state, same season and next, inverted through a normal approximation
+/// (`(z(detection) + z(1 - false alarms)) / sqrt(N / 2)`), gives an effect of 0.05-0.22
+/// scatters, mean 0.13; `delta` = 1 here is 0.465 scatters on average over 18-22 m/s (the
+/// earlier reduced run's figure). So the measured change is about 0.28 of the nominal one.
+pub const STUDY_DELTA: f64 = 0.28;
+
 /// One crossing of bridge `bridge` by a trailer of level `level`, with a damping change
 /// `delta` and a sensor gain `gain`.
 pub fn crossing(rng: &mut Rng, bridge: usize, level: f64, delta: f64, gain: f64) -> Usable {
