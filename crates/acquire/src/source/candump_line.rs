@@ -5,12 +5,18 @@
 //!
 //! - `candump -L` (and python-can, `canplayer` input): `(1700000000.000150) can0 110#0011`,
 //!   with or without the interface, with ids right-aligned or padded with spaces, an optional
-//!   trailing direction `R` / `T`; `ID#R` / `ID#R5` remote frames; `ID##F0011..` CAN FD with its
-//!   flags nibble; `ID#..._D` classic frames with a raw DLC above 8; `.` between bytes.
+//!   trailing direction `R` / `T`; `ID#R` and `ID#R0` to `ID#R8` remote frames (the requested
+//!   length, 0 to 8, as can-utils' `cansend` documents it), `ID#R8_9` to `ID#R8_F` with a raw DLC
+//!   above 8; `ID##F0011..` CAN FD with its flags nibble; `ID#..._D` classic frames with a raw
+//!   DLC above 8; `.` between bytes.
 //! - `candump -ta` / `-td` / `-tz` (the long layout): `(1700000000.000150)  can0  110   [2]  00 11`,
-//!   `[NN]` (two digits) for CAN FD, `remote request`, `ERRORFRAME`, the `-a` ASCII column and the
-//!   `-x` columns (`RX - -`) after the interface.
+//!   `[NN]` (two digits) for CAN FD, `[0]` to `[8]` before `remote request`, `ERRORFRAME`, the
+//!   `-a` ASCII column and the `-x` columns (`RX - -`) after the interface.
 //! - A bare `seconds.fraction` first field instead of `(seconds.fraction)`.
+//!
+//! What candump never writes is refused, not guessed at: `ID#R9` (a remote length above 8,
+//! which can-utils itself reads as `ID#R`), a remote request with a CAN FD length column (CAN FD
+//! has no remote frames) or with more than 8 bytes.
 //!
 //! As in can-utils, an id of more than three hex digits is a 29-bit id (so `00000301` is
 //! extended and `     301` is not), and a 29-bit id with the `CAN_ERR_FLAG` bit (0x20000000)
@@ -49,7 +55,8 @@ pub enum LoggedFrame {
         id: u32,
         /// 29-bit identifier.
         extended: bool,
-        /// Requested data length code.
+        /// Requested data length code: the length, 0 to 8, or a raw DLC of 9 to 15 (`R8_9` to
+        /// `R8_F`), which requests 8 bytes too.
         dlc: u8,
     },
     /// An error frame; `class` holds the SocketCAN error class bits.
@@ -282,8 +289,28 @@ fn compact_frame(token: &[u8]) -> Result<LoggedFrame, LineError> {
     if let Some(rest) = data.strip_prefix(b"R").or_else(|| data.strip_prefix(b"r")) {
         let dlc = match rest {
             [] => 0,
-            [d] => hex_digit(*d)
-                .ok_or_else(|| LineError::BadData("remote frame DLC is not a hex digit".into()))?,
+            [d] => match hex_digit(*d) {
+                Some(n) if n <= 8 => n,
+                Some(n) => {
+                    return Err(LineError::BadData(format!(
+                        "remote frame length {n:X} is above 8 (a raw DLC of 9 to F is written \
+                         `R8_9` to `R8_F`)"
+                    )));
+                }
+                None => {
+                    return Err(LineError::BadData(
+                        "remote frame length is not a digit 0 to 8".into(),
+                    ));
+                }
+            },
+            [b'8', b'_', d] => match hex_digit(*d) {
+                Some(n) if n > 8 => n,
+                _ => {
+                    return Err(LineError::BadData(
+                        "`R8_` must be followed by a raw DLC of 9 to F".into(),
+                    ));
+                }
+            },
             _ => return Err(LineError::BadData("remote frame carries data".into())),
         };
         return match id {
@@ -323,12 +350,19 @@ fn long_frame(id_text: &[u8], len: &[u8], rest: &[&[u8]]) -> Result<LoggedFrame,
         .iter()
         .fold(0usize, |acc, &d| acc * 10 + usize::from(d - b'0'));
     if rest.first() == Some(&b"remote".as_slice()) {
+        if fd || n > 8 {
+            return Err(LineError::BadData(format!(
+                "remote request with the length column {}: classic CAN requests 0 to 8 bytes and \
+                 CAN FD has no remote frames",
+                String::from_utf8_lossy(len)
+            )));
+        }
         return match id {
             Id::Error { class } => Ok(LoggedFrame::Error { class }),
             Id::Frame { id, extended } => Ok(LoggedFrame::Remote {
                 id,
                 extended,
-                dlc: u8::try_from(n.min(15)).unwrap_or(15),
+                dlc: u8::try_from(n).unwrap_or(8),
             }),
         };
     }
