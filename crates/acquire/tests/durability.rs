@@ -1,7 +1,8 @@
 //! What a recorder killed with SIGKILL leaves behind: a file killed before its first flush still
 //! recovers to a valid recording with every channel, a file killed later recovers every frame
-//! the recorder had reported durable (and loses only what came after the last sync), and
-//! retention deletes the oldest files first and never the open one.
+//! the recorder had reported durable (and loses only what came after the last sync),
+//! retention deletes the oldest files first and never the open one, and a burst of stream time
+//! is synced before the wall interval.
 
 mod common;
 
@@ -315,31 +316,47 @@ fn a_free_space_floor_deletes_until_it_holds() {
 fn a_burst_of_stream_time_is_synced_before_the_wall_interval() {
     let dir = common::scratch("durable-burst");
     let mut opts = common::recorder_options();
-    opts.flush_interval = Duration::from_secs(2);
+    // An interval far longer than the test: its 0.9 of wall time never passes here, so every
+    // sync below is the burst rule's, whatever the machine's load. The burst rule waits a
+    // hundredth of the interval (1 s) after the last sync.
+    opts.flush_interval = Duration::from_secs(100);
     let mut rec = Recorder::single_file(&dir.join("burst.mcap"), opts, "test");
-    // Three seconds of frames at once, as after a stall: more stream than the interval.
-    let opened = std::time::Instant::now();
+    // 150 s of stream at once, as after a stall: more stream than the interval.
+    let spaced = |i: u64| CanFrameMsg {
+        t_ns: common::T0_NS + i * 50_000_000,
+        ..frame(i)
+    };
     for i in 0..3000 {
-        let m = frame(i);
+        let m = spaced(i);
         rec.write(topics::CAN_FRAMES, m.t_ns, &m).expect("write");
     }
-    // A hundredth of the interval after the file opened, the burst is synced, long before
-    // the interval itself.
-    std::thread::sleep(Duration::from_millis(40));
-    rec.tick().expect("tick");
-    if opened.elapsed() < Duration::from_secs(1) {
-        assert_eq!(rec.counters().frames_durable, 3000);
+    // Synced once the hundredth has passed: polled until it happens, bounded well inside the
+    // 90 s the wall rule would need.
+    let polled = std::time::Instant::now();
+    while rec.counters().frames_durable == 0 {
+        assert!(
+            polled.elapsed() < Duration::from_secs(60),
+            "150 s of stream were never synced (the wall interval is 100 s)"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+        rec.tick().expect("tick");
     }
-    // Synced again only once the next messages span the interval, or the interval passes.
+    assert_eq!(
+        rec.counters().frames_durable,
+        3000,
+        "the whole burst at once"
+    );
+    // Less stream than the interval waits for the wall interval, however often it ticks.
     for i in 3000..3100 {
-        let m = frame(i);
+        let m = spaced(i);
         rec.write(topics::CAN_FRAMES, m.t_ns, &m).expect("write");
+        rec.tick().expect("tick");
     }
-    std::thread::sleep(Duration::from_millis(40));
-    rec.tick().expect("tick");
-    if opened.elapsed() < Duration::from_secs(1) {
-        assert_eq!(rec.counters().frames_durable, 3000, "0.1 s of stream waits");
-    }
+    assert_eq!(rec.counters().frames_durable, 3000, "5 s of stream waits");
     rec.finish().expect("finish");
+    // recovered_frames counts in milliseconds of stream, 50 a frame here.
+    let frames = recovered_frames(&dir.join("burst.mcap"));
+    let expected: Vec<u64> = (0..3100).map(|i| i * 50).collect();
+    assert_eq!(frames, expected, "finish writes the rest");
     let _ = std::fs::remove_dir_all(&dir);
 }
