@@ -1,0 +1,308 @@
+//! The crossing detector's rules pinned one by one, on exact fixes along decks laid out in
+//! local metres (found by mutation testing of `detector.rs`; each test names the rule it
+//! holds): whether a crossing is in progress and since when, which of two side-by-side decks a
+//! crossing starts on (and a tie), a short stop on the deck, a crawl at exactly the stop speed,
+//! the course ignored at walking pace, and a fix returning behind a fast wheel speed's dead
+//! reckoning.
+
+use driveby_process::detector::{CrossingDetector, CrossingEvent, DetectorOutput, Outcome};
+use driveby_wire::config::bridges::EARTH_RADIUS_M;
+use driveby_wire::config::{AntennaOffset, BridgeEntry, DetectorConfig, LatLon};
+use driveby_wire::gnss::GnssFix;
+
+const SPACING_M: f64 = 2.0;
+
+const ORIGIN: LatLon = LatLon {
+    lat_deg: 52.0,
+    lon_deg: 5.0,
+};
+
+/// A point `east_m`, `north_m` from the origin.
+fn at(east_m: f64, north_m: f64) -> LatLon {
+    LatLon {
+        lat_deg: ORIGIN.lat_deg + (north_m / EARTH_RADIUS_M).to_degrees(),
+        lon_deg: ORIGIN.lon_deg
+            + (east_m / (EARTH_RADIUS_M * ORIGIN.lat_deg.to_radians().cos())).to_degrees(),
+    }
+}
+
+/// A 15 m deck from `start` to `end` (east, north from the origin, m).
+fn deck(id: &str, start: (f64, f64), end: (f64, f64)) -> BridgeEntry {
+    BridgeEntry {
+        id: id.into(),
+        name: id.into(),
+        span_m: 15.0,
+        deck_start: at(start.0, start.1),
+        deck_end: at(end.0, end.1),
+        expected_f1_hz: Some(5.0),
+        band_hz: None,
+    }
+}
+
+/// A detector with the antenna on the front trailer axle (positions are the axle's).
+fn detector(bridges: &[BridgeEntry]) -> CrossingDetector {
+    let antenna = AntennaOffset {
+        forward_m: 0.0,
+        left_m: 0.0,
+        up_m: 0.0,
+    };
+    CrossingDetector::new(bridges, SPACING_M, antenna, DetectorConfig::default())
+}
+
+/// Nanoseconds of `t_s` seconds into a run (runs start at 1 s).
+fn ns(t_s: f64) -> u64 {
+    (t_s * 1e9).round() as u64 + 1_000_000_000
+}
+
+/// One 50 ms step `k` of a drive: even steps are a 3D fix at (east, north) heading `heading`,
+/// odd steps a wheel speed sample.
+fn step(
+    det: &mut CrossingDetector,
+    k: usize,
+    (east, north): (f64, f64),
+    speed: f64,
+    heading_deg: f64,
+    out: &mut Vec<DetectorOutput>,
+) {
+    let t_ns = ns(k as f64 * 0.05);
+    if k % 2 == 1 {
+        det.push_speed(t_ns, speed, out);
+        return;
+    }
+    let p = at(east, north);
+    let fix = GnssFix {
+        t_ns,
+        lat_deg: p.lat_deg,
+        lon_deg: p.lon_deg,
+        speed_mps: speed,
+        heading_deg,
+        fix: 3,
+        satellites: 12,
+    };
+    det.push_fix(&fix, out);
+}
+
+fn crossings(out: &[DetectorOutput]) -> Vec<CrossingEvent> {
+    out.iter()
+        .filter_map(|o| match o {
+            DetectorOutput::Crossing(c) => Some(c.clone()),
+            DetectorOutput::Axle(_) => None,
+        })
+        .collect()
+}
+
+/// East-bound at `north_m`, the front axle at `east(t)` with speed `speed(t)`, for
+/// `duration_s`; every output, the stream finished at the end.
+fn drive_east(
+    bridges: &[BridgeEntry],
+    north_m: f64,
+    duration_s: f64,
+    east: impl Fn(f64) -> f64,
+    speed: impl Fn(f64) -> f64,
+) -> Vec<DetectorOutput> {
+    let mut det = detector(bridges);
+    let mut out = Vec::new();
+    for k in 0..(duration_s * 20.0).round() as usize {
+        let t = k as f64 * 0.05;
+        step(&mut det, k, (east(t), north_m), speed(t), 90.0, &mut out);
+    }
+    det.finish(ns(duration_s), &mut out);
+    out
+}
+
+#[test]
+fn in_crossing_holds_from_the_front_axles_entry_to_the_rear_axles_exit() {
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    let v = 10.0;
+    let mut seen = Vec::new();
+    // From 20 m before the deck to 20 m past it: on it (front at 0 to rear at 17 m) 1.7 s.
+    for k in 0..110 {
+        let t = k as f64 * 0.05;
+        let front = -20.0 + v * t;
+        step(&mut det, k, (front, 0.0), v, 90.0, &mut out);
+        seen.push((front, det.in_crossing(), det.earliest_active_ns()));
+    }
+    assert!(matches!(
+        crossings(&out)[..],
+        [CrossingEvent {
+            outcome: Outcome::Complete,
+            ..
+        }]
+    ));
+    let t_enter = crossings(&out)[0].t_front_enter_ns;
+    for (front, active, earliest) in seen {
+        // Updates land every 0.5 m: the state changes at the first update past each edge.
+        let on = (0.0..=17.0).contains(&front);
+        if (0.25..16.75).contains(&front) {
+            assert!(active, "front axle at {front} m: in a crossing");
+            assert_eq!(earliest, Some(t_enter), "front axle at {front} m");
+        } else if !on {
+            assert!(!active, "front axle at {front} m: no crossing");
+            assert_eq!(earliest, None, "front axle at {front} m");
+        }
+    }
+}
+
+/// Two parallel east-bound decks 4 m apart, the second `offset_m` further west, driven 1 m
+/// from the second deck's centreline: a crossing starts on the first deck only if, when the
+/// front axle reaches it, the trailer is no longer on the second (its progress there is past
+/// the second deck's end plus the axle spacing).
+fn first_deck_crossed(offset_m: f64) -> bool {
+    let a = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let b = deck("b", (-offset_m, 4.0), (15.0 - offset_m, 4.0));
+    let v = 10.0;
+    let out = drive_east(&[a, b], 3.0, 8.0, |t| -offset_m - 20.0 + v * t, |_| v);
+    let c = crossings(&out);
+    assert!(
+        c.iter()
+            .any(|c| c.bridge_id == "b" && c.outcome == Outcome::Complete),
+        "the nearer deck is crossed: {c:#?}"
+    );
+    c.iter().any(|c| c.bridge_id == "a")
+}
+
+#[test]
+fn a_nearer_deck_shadows_another_while_the_trailer_is_on_it() {
+    // At the first deck's start the trailer is 14 m along the second: its rear axle is still
+    // on that deck, which holds it, so no crossing of the first deck starts.
+    assert!(!first_deck_crossed(14.0));
+    // 20 m along, it has left the second deck (15 m + 2 m axle spacing): the first deck's
+    // crossing starts.
+    assert!(first_deck_crossed(20.0));
+}
+
+#[test]
+fn a_short_stop_on_the_deck_is_not_a_stopped_crossing() {
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    // 10 m/s to 6 m onto the deck (t = 2 s), standing 2 s there (below max_stop_s = 5 s),
+    // then 10 m/s on.
+    let east = |t: f64| {
+        if t < 2.0 {
+            -14.0 + 10.0 * t
+        } else if t < 4.0 {
+            6.0
+        } else {
+            6.0 + 10.0 * (t - 4.0)
+        }
+    };
+    let speed = |t: f64| if (2.0..4.0).contains(&t) { 0.0 } else { 10.0 };
+    let out = drive_east(&[bridge], 0.0, 7.0, east, speed);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+}
+
+#[test]
+fn crawling_at_exactly_the_stop_speed_is_moving() {
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let crawl = DetectorConfig::default().stop_speed_mps;
+    // 5 m/s to 2 m before the deck (a course the fixes' heading gives), then 0.5 m/s, the stop
+    // speed itself, to past its end: 38 s on the deck, far longer than max_stop_s.
+    let east = |t: f64| {
+        if t < 1.6 {
+            -10.0 + 5.0 * t
+        } else {
+            -2.0 + crawl * (t - 1.6)
+        }
+    };
+    let speed = |t: f64| if t < 1.6 { 5.0 } else { crawl };
+    let out = drive_east(&[bridge], 0.0, 42.0, east, speed);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+}
+
+#[test]
+fn a_fix_returning_behind_a_fast_wheel_speed_restarts_the_progress_from_itself() {
+    // A 40 m deck at 10 m/s. The fixes drop out for 1 s from 5 m onto it, while the wheel
+    // speed reads 13.5 m/s: the dead reckoning runs 3.5 m ahead of the truth. The returning
+    // fix may fall behind by the tolerance (1 m) + the GNSS error (3 m) + 5 % of the 13.5 m
+    // dead-reckoned, 4.675 m, so it is no reversal; and from then on the progress is the fix's,
+    // so the next fixes, each 1 m further but still behind the dead-reckoned furthest point,
+    // are no reversal either.
+    let bridge = deck("a", (0.0, 0.0), (40.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    for k in 0..120 {
+        let t = k as f64 * 0.05;
+        let front = -10.0 + 10.0 * t;
+        let dropout = (5.0..15.0).contains(&front);
+        let t_ns = ns(t);
+        if k % 2 == 1 {
+            det.push_speed(t_ns, if front > 5.0 { 13.5 } else { 10.0 }, &mut out);
+            continue;
+        }
+        let p = at(front, 0.0);
+        let fix = GnssFix {
+            t_ns,
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            speed_mps: 10.0,
+            heading_deg: 90.0,
+            fix: if dropout { 0 } else { 3 },
+            satellites: 12,
+        };
+        det.push_fix(&fix, &mut out);
+    }
+    det.finish(ns(6.0), &mut out);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+    // Dead reckoned from the last fix before the dropout (front at 4 m, 1.4 s) to the last
+    // speed sample before the fix returned (2.45 s).
+    let dr = c[0].gnss.max_dead_reckoning_s;
+    assert!((dr - 1.05).abs() < 1e-6, "{:?}", c[0].gnss);
+    // The rear axle leaves at the true 42 m, 5.2 s in, to the fix interval.
+    let rear_exit = (c[0].t_rear_exit_ns.expect("rear exit") - ns(0.0)) as f64 * 1e-9;
+    assert!((rear_exit - 5.2).abs() < 0.1, "{rear_exit}");
+}
+
+#[test]
+fn two_decks_equally_near_are_both_crossed() {
+    // The same deck listed twice (as two bridge entries for one structure would be): the
+    // trailer is exactly as near to each, so neither shadows the other.
+    let a = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let b = BridgeEntry {
+        id: "b".into(),
+        ..a.clone()
+    };
+    let v = 10.0;
+    let out = drive_east(&[a, b], 1.0, 5.0, |t| -20.0 + v * t, |_| v);
+    let got: Vec<_> = crossings(&out)
+        .iter()
+        .map(|c| (c.bridge_id.clone(), c.outcome))
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            ("a".to_owned(), Outcome::Complete),
+            ("b".to_owned(), Outcome::Complete)
+        ]
+    );
+}
+
+#[test]
+fn the_course_at_1_m_s_or_slower_is_ignored() {
+    // A receiver's course over ground is noise at walking pace: from 2 m onto the deck the
+    // trailer rolls on at exactly 1 m/s with the course reading backwards. Only a course at
+    // more than 1 m/s counts, so this is no reversal.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    for k in 0..(25.0_f64 * 20.0) as usize {
+        let t = k as f64 * 0.05;
+        let (front, speed) = if t < 2.4 {
+            (-10.0 + 5.0 * t, 5.0)
+        } else {
+            (2.0 + (t - 2.4), 1.0)
+        };
+        let heading = if speed > 1.0 { 90.0 } else { 270.0 };
+        step(&mut det, k, (front, 0.0), speed, heading, &mut out);
+    }
+    det.finish(ns(25.0), &mut out);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+}
