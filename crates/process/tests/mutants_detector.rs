@@ -217,11 +217,12 @@ fn crawling_at_exactly_the_stop_speed_is_moving() {
 #[test]
 fn a_fix_returning_behind_a_fast_wheel_speed_restarts_the_progress_from_itself() {
     // A 40 m deck at 10 m/s. The fixes drop out for 1 s from 5 m onto it, while the wheel
-    // speed reads 13.5 m/s: the dead reckoning runs 3.5 m ahead of the truth. The returning
-    // fix may fall behind by the tolerance (1 m) + the GNSS error (3 m) + 5 % of the 13.5 m
-    // dead-reckoned, 4.675 m, so it is no reversal; and from then on the progress is the fix's,
-    // so the next fixes, each 1 m further but still behind the dead-reckoned furthest point,
-    // are no reversal either.
+    // speed reads 15 m/s: the dead reckoning (15.25 m from the last fix) runs 4.25 m ahead of
+    // the truth. The returning fix may fall behind by the tolerance (1 m) + the GNSS error (3 m)
+    // + 5 % of the distance dead-reckoned, 4.76 m, so it is no reversal (a bound of 1 m + 3 m,
+    // or one that did not grow with the distance, would call it one); and from then on the
+    // progress is the fix's, so the next fixes, each 1 m further but still behind the
+    // dead-reckoned furthest point, are no reversal either.
     let bridge = deck("a", (0.0, 0.0), (40.0, 0.0));
     let mut det = detector(std::slice::from_ref(&bridge));
     let mut out = Vec::new();
@@ -231,7 +232,7 @@ fn a_fix_returning_behind_a_fast_wheel_speed_restarts_the_progress_from_itself()
         let dropout = (5.0..15.0).contains(&front);
         let t_ns = ns(t);
         if k % 2 == 1 {
-            det.push_speed(t_ns, if front > 5.0 { 13.5 } else { 10.0 }, &mut out);
+            det.push_speed(t_ns, if front > 5.0 { 15.0 } else { 10.0 }, &mut out);
             continue;
         }
         let p = at(front, 0.0);
@@ -305,4 +306,84 @@ fn the_course_at_1_m_s_or_slower_is_ignored() {
     let c = crossings(&out);
     assert_eq!(c.len(), 1, "{c:#?}");
     assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+}
+
+#[test]
+fn a_crossing_is_stopped_at_the_first_update_past_max_stop_s() {
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    // 10 m/s to 6 m onto the deck at step 40 (2 s), standing from then on.
+    for k in 0..200 {
+        let (front, speed) = if k < 40 {
+            (-14.0 + 0.5 * k as f64, 10.0)
+        } else {
+            (6.0, 0.0)
+        };
+        step(&mut det, k, (front, 0.0), speed, 90.0, &mut out);
+    }
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Stopped, "{c:#?}");
+    // Standing since 2 s: exactly max_stop_s (5 s) later is not more than it; the next update,
+    // 50 ms on, is.
+    assert_eq!(c[0].t_end_ns, ns(7.05), "{c:#?}");
+}
+
+#[test]
+fn rolling_back_slowly_is_reversed_by_the_fixes_alone() {
+    // Forward to 6 m onto the deck, then rolling back at 0.8 m/s (above the stop speed, below
+    // the 1 m/s a course counts at; the wheel speed, a magnitude, says nothing of direction):
+    // only the fixes falling back by more than reverse_tolerance_m (1 m), two in a row, show it.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let east = |t: f64| {
+        if t < 2.0 {
+            -14.0 + 10.0 * t
+        } else {
+            6.0 - 0.8 * (t - 2.0)
+        }
+    };
+    let speed = |t: f64| if t < 2.0 { 10.0 } else { 0.8 };
+    let out = drive_east(&[bridge], 0.0, 6.0, east, speed);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Reversed, "{c:#?}");
+    // 1 m back takes 1.25 s; the second fix behind follows 0.1 s later.
+    let t_end = (c[0].t_end_ns - ns(0.0)) as f64 * 1e-9;
+    assert!((3.25..3.6).contains(&t_end), "{t_end}");
+}
+
+#[test]
+fn the_antennas_lateral_offset_is_taken_off_either_way_round() {
+    // The axle 7 m to the trailer's left of the centreline (inside the 8 m corridor), the
+    // antenna 2 m further left (9 m: outside it on its own). East-bound the trailer's left is
+    // north; west-bound it is south.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let antenna = AntennaOffset {
+        forward_m: 0.0,
+        left_m: 2.0,
+        up_m: 0.0,
+    };
+    for (heading, sign) in [(90.0, 1.0), (270.0, -1.0)] {
+        let mut det = CrossingDetector::new(
+            std::slice::from_ref(&bridge),
+            SPACING_M,
+            antenna,
+            DetectorConfig::default(),
+        );
+        let mut out = Vec::new();
+        for k in 0..100 {
+            // From 20 m before the deck end it drives onto, at 10 m/s.
+            let d = -20.0 + 0.5 * k as f64;
+            let east = if sign > 0.0 { d } else { 15.0 - d };
+            step(&mut det, k, (east, sign * 9.0), 10.0, heading, &mut out);
+        }
+        let c = crossings(&out);
+        assert_eq!(c.len(), 1, "heading {heading}: {c:#?}");
+        assert_eq!(
+            (c[0].outcome, c[0].direction),
+            (Outcome::Complete, sign as i8),
+            "heading {heading}: {c:#?}"
+        );
+    }
 }
