@@ -7,10 +7,15 @@
 //! `baseline` usable crossings of the bridge (gross outliers screened and replaced, at most
 //! [`MAX_EXCLUDED_SHARE`] of them) against its last `sliding` usable crossings, compared at
 //! matched speed and fitted to each crossing's expected 2 % -> 3 % fall. The statistic's
-//! p-value is a permutation test over splits of baseline and current set together:
-//! `(1 + splits at or above the statistic) / (1 + splits)` drawn at random, or the exact share
-//! when every split is enumerated. With no change the crossings are exchangeable, so
-//! `P(p <= a) <= a` for every `a`, whatever the indicator's distribution.
+//! p-value is a permutation test over splits of baseline and current set together, drawn at
+//! random and sequentially (Besag & Clifford 1991, "Sequential Monte Carlo p-values",
+//! Biometrika 78: 301-304): splits are drawn until `stop_after` of them reach the statistic,
+//! at the `l`-th draw, giving `p = stop_after / l`, or until `draws` are drawn with `g` fewer
+//! reaching it, giving `(1 + g) / (1 + draws)`. Or the exact share when every split is
+//! enumerated. With no change the crossings are exchangeable, so `P(p <= a) <= a` for every
+//! `a`, whatever the indicator's distribution; the sequential stop keeps that guarantee and
+//! the full test's floor, and an unchanged trailer's p-value costs about `stop_after / p`
+//! splits instead of `draws`.
 //!
 //! **Per bridge.** A damping change moves every trailer's statistic the same way and by about
 //! the same amount (the statistic is in units of the expected fall), so the trailers' evidence
@@ -48,6 +53,9 @@ pub struct StatConfig {
     /// Splits drawn for a p-value; its smallest value is `1 / (draws + 1)`, so it must be
     /// below `alarm_rate` for one trailer alone to raise an alarm.
     pub draws: usize,
+    /// The sequential p-value stops drawing once this many splits reached the statistic
+    /// (Besag & Clifford's `h`); `0` draws all `draws` splits every time.
+    pub stop_after: usize,
     /// False alarms per evaluation of a bridge, state 'warning'.
     pub warning_rate: f64,
     /// False alarms per evaluation of a bridge, state 'alarm' (5 % a year evaluated daily:
@@ -69,6 +77,7 @@ impl Default for StatConfig {
             baseline: 50,
             sliding: 20,
             draws: 9999,
+            stop_after: 20,
             warning_rate: 0.05,
             alarm_rate: 0.05 / 365.0,
             move_p: 0.01,
@@ -156,7 +165,7 @@ pub fn trailer_stat(seed_key: &str, crossings: &[Usable], cfg: &StatConfig) -> T
     if base.len() < cfg.baseline || current.is_empty() {
         return learning;
     }
-    match permutation_p(seed_key, &base, current, cfg.draws) {
+    match permutation_p(seed_key, &base, current, cfg.draws, cfg.stop_after) {
         Some((s, p)) => TrailerStat {
             statistic: Some(s),
             p_value: Some(p),
@@ -170,12 +179,16 @@ fn change(base: [&[f64]; 2], cur: [&[f64]; 3]) -> driveby_dsp::Result<f64> {
     sensitivity_weighted_change(base[0], base[1], cur[0], cur[1], cur[2]).map(|c| -c)
 }
 
-/// The statistic of `current` against `base` and its one-sided permutation p-value.
+/// The statistic of `current` against `base` and its one-sided permutation p-value, drawn
+/// sequentially: stopped once `stop_after` splits reached the statistic (`0`: never stopped
+/// early). The splits are those of the full test, in the same order, so the sequential
+/// p-value and the full one see the same draws up to the stop.
 pub fn permutation_p(
     seed_key: &str,
     base: &[Usable],
     current: &[Usable],
     draws: usize,
+    stop_after: usize,
 ) -> Option<(f64, f64)> {
     let col = |x: &[Usable], f: fn(&Usable) -> f64| -> Vec<f64> { x.iter().map(f).collect() };
     let (bv, bs) = (col(base, |u| u.value), col(base, |u| u.speed_mps));
@@ -193,21 +206,35 @@ pub fn permutation_p(
     );
     let (n, m) = (base.len(), current.len());
     let seed = fnv1a(seed_key.as_bytes()) ^ ((n as u64) << 32 | m as u64);
-    let null = split_null_by(n + m, m, draws, seed, |in_current| {
+    let total = binomial(n + m, m);
+    let exact = total <= draws as f64;
+    // Draws made and how many reached the statistic; once `stop_after` did, the remaining
+    // splits are not evaluated (the exact enumeration is never stopped).
+    let (mut drawn, mut above) = (0_usize, 0_usize);
+    let stop = if exact || stop_after == 0 {
+        usize::MAX
+    } else {
+        stop_after
+    };
+    split_null_by(n + m, m, draws, seed, |in_current| {
+        if above >= stop {
+            return Ok(f64::NAN);
+        }
         let (b_v, s_v) = partition(&pv, in_current);
         let (b_s, s_s) = partition(&ps, in_current);
         let (_, s_f) = partition(&pf, in_current);
-        change([&b_v, &b_s], [&s_v, &s_s, &s_f])
+        let c = change([&b_v, &b_s], [&s_v, &s_s, &s_f])?;
+        drawn += 1;
+        above += usize::from(c >= statistic);
+        Ok(c)
     })
     .ok()?;
-    let above = null.iter().filter(|&&x| x >= statistic).count();
-    let total = binomial(n + m, m);
-    // Every split enumerated (the real one among them): the exact share. Drawn at random:
-    // the real split counts as one more draw.
-    let p = if total <= draws as f64 {
-        above as f64 / null.len() as f64
+    // Every split enumerated (the real one among them): the exact share. Stopped: h / l.
+    // Drawn in full: the real split counts as one more draw.
+    let p = if exact || above >= stop {
+        above as f64 / drawn as f64
     } else {
-        (1 + above) as f64 / (1 + null.len()) as f64
+        (1 + above) as f64 / (1 + drawn) as f64
     };
     Some((statistic, p.clamp(f64::MIN_POSITIVE, 1.0)))
 }

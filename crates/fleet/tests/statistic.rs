@@ -1,12 +1,15 @@
 //! The fleet statistic on simulated fleets (tests/synth): with no change its false-alarm rate
 //! stays at the target as the number of trailers K grows (1, 5, 20), within a binomial
 //! tolerance; on a damped bridge it detects, and more often with more trailers; and each
-//! trailer's permutation p-value is itself calibrated.
+//! trailer's permutation p-value is itself calibrated, the sequential one (stopped after
+//! `stop_after` splits reach the statistic) as well as the full one it is checked against.
 
 mod synth;
 
 use driveby_dsp::roc::wilson_interval;
-use driveby_fleet::statistic::{StatConfig, stouffer, trailer_stat, warning_threshold};
+use driveby_fleet::statistic::{
+    StatConfig, permutation_p, stouffer, trailer_stat, warning_threshold,
+};
 use synth::{Rng, history};
 
 /// Small sets so that a debug build runs thousands of bridges: the permutation's guarantee
@@ -83,6 +86,69 @@ fn a_damped_bridge_is_found_more_often_by_more_trailers() {
     assert!(rates[2] >= 48 && rates[2] > rates[1] + 15, "{rates:?}");
 }
 
+/// Besag & Clifford's sequential p-value against the full one on the same splits: 400
+/// unchanged and 100 changed trailers, 999 splits, stopped after 20 reach the statistic.
+/// Where fewer than 20 of all 999 reach it the two are the same number (the stop never came);
+/// where the stop came, at draw l, the sequential p is 20 / l and the full one counts at
+/// least those 20; on the unchanged trailers the sequential p is calibrated on its own, and
+/// it decides at 5 % as the full one does for all but a few trailers near the level.
+#[test]
+fn the_sequential_p_value_agrees_with_the_full_one_and_is_calibrated() {
+    const DRAWS: usize = 999;
+    const H: usize = 20;
+    let c = cfg();
+    let mut rng = Rng::new(31);
+    let (mut null_seq, mut disagree, mut stopped, mut small) = (Vec::new(), 0, 0, 0);
+    for t in 0..500 {
+        let delta = if t < 400 { 0.0 } else { 2.0 };
+        let h = history(&mut rng, t % 7, c.baseline, c.sliding, delta, 1.0);
+        let (base, cur) = h.split_at(c.baseline);
+        let key = format!("seq/{t}");
+        let (s_full, p_full) = permutation_p(&key, base, cur, DRAWS, 0).expect("full p");
+        let (s_seq, p_seq) = permutation_p(&key, base, cur, DRAWS, H).expect("sequential p");
+        assert_eq!(s_full, s_seq, "trailer {t}: one statistic");
+        // The full test's exceedances among its draws: p_full = (1 + g) / (1 + DRAWS).
+        let g = (p_full * (DRAWS + 1) as f64).round() as usize - 1;
+        if g < H {
+            small += 1;
+            assert_eq!(p_seq, p_full, "trailer {t}: never stopped, {g} exceedances");
+        } else {
+            stopped += 1;
+            let l = H as f64 / p_seq;
+            assert!(
+                (l - l.round()).abs() < 1e-6 && (H as f64..=DRAWS as f64).contains(&l.round()),
+                "trailer {t}: sequential p {p_seq} is not {H} / l"
+            );
+            assert!(
+                p_full >= (H + 1) as f64 / (DRAWS + 1) as f64,
+                "trailer {t}: full p {p_full} counts fewer than {H}"
+            );
+        }
+        disagree += usize::from((p_seq <= 0.05) != (p_full <= 0.05));
+        if t < 400 {
+            null_seq.push(p_seq);
+        }
+    }
+    eprintln!(
+        "sequential vs full p: {stopped} stopped early, {small} drew all {DRAWS} (equal), \
+         {disagree} of 500 decided otherwise at 5 %"
+    );
+    assert!(
+        stopped > 300 && small >= 20,
+        "{stopped} stopped, {small} not"
+    );
+    assert!(disagree <= 15, "{disagree} of 500 decided otherwise at 5 %");
+    for a in [0.05, 0.2, 0.5] {
+        let below = null_seq.iter().filter(|&&x| x <= a).count();
+        let (lo, hi) = wilson_interval(below, null_seq.len(), 0.999).expect("interval");
+        assert!(
+            lo <= a + 0.005 && a - 0.005 <= hi,
+            "P(p_seq <= {a}): {below} / {}",
+            null_seq.len()
+        );
+    }
+}
+
 /// The cost of one trailer's p-value at the shipped sizes (50 / 20, 9 999 splits), for
 /// BENCHMARKS.md: `cargo test -p driveby-fleet --release --test statistic -- --ignored
 /// --nocapture`.
@@ -93,14 +159,17 @@ fn cost_of_one_trailer_p_value_at_the_shipped_sizes() {
     let mut rng = Rng::new(5);
     let h = history(&mut rng, 0, c.baseline, c.sliding, 0.0, 1.0);
     let runs = 5;
-    let start = std::time::Instant::now();
-    for i in 0..runs {
-        let s = trailer_stat(&format!("cost/{i}"), &h, &c);
-        assert!(s.p_value.is_some());
+    for (what, stop_after) in [("in full", 0), ("sequential, h = 20", c.stop_after)] {
+        let c = StatConfig { stop_after, ..c };
+        let start = std::time::Instant::now();
+        for i in 0..runs {
+            let s = trailer_stat(&format!("cost/{i}"), &h, &c);
+            assert!(s.p_value.is_some());
+        }
+        let per = start.elapsed().as_secs_f64() / runs as f64;
+        eprintln!(
+            "one unchanged trailer's p-value, 50 / 20, 9 999 splits {what}: {:.2} ms",
+            per * 1e3
+        );
     }
-    let per = start.elapsed().as_secs_f64() / runs as f64;
-    eprintln!(
-        "one trailer's p-value, 50 / 20, 9 999 splits: {:.1} ms",
-        per * 1e3
-    );
 }
