@@ -5,7 +5,9 @@
 //! the commit: a redelivery finds its row and changes nothing, so every report is stored
 //! exactly once. A message that is not a report is kept in `rejected_messages` with the reason,
 //! never dropped. A batch is stored by one multi-row statement (arrays unnested), which queues
-//! its bridges for evaluation in the same transaction. Each worker's evaluator, a task on a
+//! its bridges for evaluation in the same transaction; the next batch is fetched and decoded
+//! while one commits (it waits for its own commit before it is acknowledged). Each worker's
+//! evaluator, a task on a
 //! PostgreSQL connection of its own, evaluates the queued bridges while the worker goes on
 //! storing: woken by each commit, at most every [`EVALUATE_EVERY`], so a bridge many trailers
 //! cross is evaluated once for all the reports queued since its last evaluation
@@ -46,6 +48,13 @@ pub struct IngestStats {
     pub consuming: AtomicU64,
     /// Bridge evaluations written.
     pub evaluations: AtomicU64,
+    /// Where a worker's time goes, in nanoseconds: waiting for and decoding messages, storing
+    /// and committing batches, acknowledging them, and evaluating bridges (its evaluator, which
+    /// runs alongside the rest).
+    pub fetch_ns: AtomicU64,
+    pub store_ns: AtomicU64,
+    pub ack_ns: AtomicU64,
+    pub evaluate_ns: AtomicU64,
 }
 
 impl IngestStats {
@@ -61,6 +70,20 @@ impl IngestStats {
     pub fn consuming(&self) -> u64 {
         self.consuming.load(Ordering::Relaxed)
     }
+    /// Seconds spent fetching, storing, acknowledging and evaluating (see the fields).
+    pub fn stage_seconds(&self) -> [f64; 4] {
+        [
+            &self.fetch_ns,
+            &self.store_ns,
+            &self.ack_ns,
+            &self.evaluate_ns,
+        ]
+        .map(|c| c.load(Ordering::Relaxed) as f64 * 1e-9)
+    }
+}
+
+fn add_elapsed(counter: &AtomicU64, since: Instant) {
+    counter.fetch_add(since.elapsed().as_nanos() as u64, Ordering::Relaxed);
 }
 
 /// Creates the stream if it does not exist (and returns it as it is if it does).
@@ -213,7 +236,7 @@ async fn store_one<C: tokio_postgres::GenericClient>(
 /// messages that are no report go to `rejected_messages` one by one (they are rare).
 async fn store_batch<C: tokio_postgres::GenericClient>(
     c: &C,
-    batch: &[(jetstream::Message, i64, Parsed)],
+    batch: &[Fetched],
 ) -> std::result::Result<Vec<Outcome>, tokio_postgres::Error> {
     let n = batch.len();
     let (mut fleet, mut trailer, mut bridge) = (
@@ -294,7 +317,7 @@ async fn store_batch<C: tokio_postgres::GenericClient>(
 /// each message is tried on its own and one that still fails is rejected with the reason.
 async fn commit_batch(
     pg: &mut Client,
-    batch: &[(jetstream::Message, i64, Parsed)],
+    batch: &[Fetched],
 ) -> std::result::Result<Vec<Outcome>, tokio_postgres::Error> {
     let whole = async {
         let tx = pg.transaction().await?;
@@ -326,7 +349,10 @@ async fn commit_batch(
 /// Evaluates the bridges queued by stored reports (this worker's or any other's, a killed
 /// one's included). A failure leaves them queued for the next round.
 async fn evaluate_queued(pg: &mut Client, cfg: &FleetConfig, stats: &IngestStats) {
-    match crate::evaluate::drain(pg, &cfg.statistic).await {
+    let started = Instant::now();
+    let drained = crate::evaluate::drain(pg, &cfg.statistic).await;
+    add_elapsed(&stats.evaluate_ns, started);
+    match drained {
         Ok(done) => {
             stats.evaluations.fetch_add(
                 done.iter().filter(|e| e.written).count() as u64,
@@ -378,6 +404,71 @@ async fn run_evaluator(
     }
 }
 
+/// A fetched message: its stream sequence and what it decoded to.
+type Fetched = (jetstream::Message, i64, Parsed);
+
+/// Fetches and decodes up to `max` messages with a waiting pull (not `fetch`, which returns at
+/// once when nothing is there and would spin an idle worker): what came within half a second.
+/// A failed pull is counted, waited out with a doubling `delay`, and returns nothing.
+async fn fetch_batch(
+    consumer: &PullConsumer,
+    max: usize,
+    stats: &IngestStats,
+    delay: &mut Duration,
+) -> Vec<Fetched> {
+    let started = Instant::now();
+    let pulled = consumer
+        .batch()
+        .max_messages(max)
+        .expires(Duration::from_millis(500))
+        .messages()
+        .await;
+    let mut messages = match pulled {
+        Ok(m) => m,
+        Err(e) => {
+            stats.errors.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(error = %e, "fetch failed; retrying");
+            tokio::time::sleep(*delay).await;
+            *delay = (*delay * 2).min(Duration::from_secs(5));
+            return Vec::new();
+        }
+    };
+    let mut batch = Vec::new();
+    while let Some(m) = messages.next().await {
+        match m {
+            Ok(msg) => {
+                let seq = msg.info().map(|i| i.stream_sequence as i64).unwrap_or(-1);
+                let parsed = match ReportEnvelope::decode(msg.subject.as_str(), &msg.payload) {
+                    Ok(env) => Parsed::Report(Box::new(env)),
+                    Err(e) => {
+                        tracing::error!(subject = %msg.subject, stream_seq = seq, error = %e,
+                            "message is not a storable report");
+                        Parsed::Rejected(e.to_string())
+                    }
+                };
+                batch.push((msg, seq, parsed));
+            }
+            Err(e) => {
+                stats.errors.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(error = %e, "fetch interrupted");
+                break;
+            }
+        }
+    }
+    *delay = Duration::from_millis(100);
+    add_elapsed(&stats.fetch_ns, started);
+    batch
+}
+
+/// Hands a batch back for redelivery in a second (to this worker or another).
+async fn nak(batch: &[Fetched]) {
+    for (msg, _, _) in batch {
+        let _ = msg
+            .ack_with(AckKind::Nak(Some(Duration::from_secs(1))))
+            .await;
+    }
+}
+
 /// Runs one worker until `stop` turns true. PostgreSQL must be reachable at start (its
 /// migrations run first); NATS may come later, and both may drop and come back while it runs.
 pub async fn run_worker(
@@ -422,53 +513,29 @@ pub async fn run_worker(
         stop.clone(),
     ));
     let mut delay = Duration::from_millis(100);
+    // The next batch is fetched and decoded while the previous one commits: it is only
+    // acknowledged after its own commit, so nothing changes for exactly-once.
+    let mut fetched: Option<Vec<Fetched>> = None;
     while !*stop.borrow() {
-        // A waiting pull (not `fetch`, which returns at once when nothing is there and would
-        // spin an idle worker): up to `batch` messages, or what came within half a second.
-        let fetched = consumer
-            .batch()
-            .max_messages(cfg.batch)
-            .expires(Duration::from_millis(500))
-            .messages()
-            .await;
-        let mut messages = match fetched {
-            Ok(m) => m,
-            Err(e) => {
-                stats.errors.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(error = %e, "fetch failed; retrying");
-                tokio::time::sleep(delay).await;
-                delay = (delay * 2).min(Duration::from_secs(5));
-                continue;
-            }
+        let batch = match fetched.take() {
+            Some(b) => b,
+            None => fetch_batch(&consumer, cfg.batch, &stats, &mut delay).await,
         };
-        let mut batch = Vec::new();
-        while let Some(m) = messages.next().await {
-            match m {
-                Ok(msg) => {
-                    let seq = msg.info().map(|i| i.stream_sequence as i64).unwrap_or(-1);
-                    let parsed = match ReportEnvelope::decode(msg.subject.as_str(), &msg.payload) {
-                        Ok(env) => Parsed::Report(Box::new(env)),
-                        Err(e) => {
-                            tracing::error!(subject = %msg.subject, stream_seq = seq, error = %e,
-                                "message is not a storable report");
-                            Parsed::Rejected(e.to_string())
-                        }
-                    };
-                    batch.push((msg, seq, parsed));
-                }
-                Err(e) => {
-                    stats.errors.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(error = %e, "fetch interrupted");
-                    break;
-                }
-            }
-        }
-        delay = Duration::from_millis(100);
         if batch.is_empty() {
             continue;
         }
-        match commit_batch(&mut pg, &batch).await {
+        let store = async {
+            let started = Instant::now();
+            let committed = commit_batch(&mut pg, &batch).await;
+            add_elapsed(&stats.store_ns, started);
+            committed
+        };
+        let (committed, next) =
+            tokio::join!(store, fetch_batch(&consumer, cfg.batch, &stats, &mut delay));
+        fetched = Some(next);
+        match committed {
             Ok(outcomes) => {
+                let ack_started = Instant::now();
                 for ((msg, _, _), o) in batch.iter().zip(outcomes) {
                     match o {
                         Outcome::Stored => stats.stored.fetch_add(1, Ordering::Relaxed),
@@ -480,16 +547,13 @@ pub async fn run_worker(
                         tracing::warn!(error = %e, "ack failed after commit");
                     }
                 }
+                add_elapsed(&stats.ack_ns, ack_started);
                 wake.notify_one();
             }
             Err(e) => {
                 stats.errors.fetch_add(1, Ordering::Relaxed);
                 tracing::error!(error = %e, "postgres commit failed; messages will be redelivered");
-                for (msg, _, _) in &batch {
-                    let _ = msg
-                        .ack_with(AckKind::Nak(Some(Duration::from_secs(1))))
-                        .await;
-                }
+                nak(&batch).await;
                 if pg.is_closed() {
                     let conn = cfg.postgres.clone();
                     match retry("postgres unreachable", &stop, || crate::pg::connect(&conn)).await {
@@ -499,6 +563,10 @@ pub async fn run_worker(
                 }
             }
         }
+    }
+    // A batch fetched but not stored goes back to the stream at once, for the other workers.
+    if let Some(b) = fetched {
+        nak(&b).await;
     }
     // The evaluator sees the same stop and ends after its round.
     let _ = evaluator.await;

@@ -45,11 +45,22 @@ fn envelope(t: usize, k: usize) -> ReportEnvelope {
     }
 }
 
+/// The 1-minute load average (Linux), to say what else ran beside a measurement.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+        .unwrap_or_else(|| "unknown".into())
+}
+
 /// Rows stored, and the crossings the bridges' latest evaluations count, with nothing queued.
 async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
     let row = pg
         .query_one(
-            "SELECT (SELECT count(*) FROM crossings),
+            // Counted by the crossings' own trigger (migration 0012), not by scanning them:
+            // a poll that counted 200 000 rows four times a second would load the server
+            // it measures.
+            "SELECT (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_summary),
                     (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_states),
                     (SELECT count(*) FROM evaluation_queue)",
             &[],
@@ -135,6 +146,7 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
         let stats: Vec<Arc<IngestStats>> = (0..workers)
             .map(|_| Arc::new(IngestStats::default()))
             .collect();
+        let load_before = load_average();
         let t = Instant::now();
         // Each worker on its own thread and runtime, as separate processes would be.
         let threads: Vec<_> = stats
@@ -144,7 +156,7 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
                 std::thread::spawn(move || {
                     driveby_fleet::ingest::run_blocking(&cfg, 1, Arc::clone(&st), stop)
                         .expect("worker");
-                    (st.stored(), st.duplicates())
+                    (st.stored(), st.stage_seconds())
                 })
             })
             .collect();
@@ -161,18 +173,20 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
                 t.elapsed() < Duration::from_secs(1800),
                 "{workers} worker(s): {rows} stored, {evaluated} evaluated, {queued} queued after 30 min"
             );
-            tokio::time::sleep(Duration::from_millis(250)).await;
+            tokio::time::sleep(Duration::from_millis(500)).await;
         }
         let s = t.elapsed().as_secs_f64();
+        let load_after = load_average();
         stop_tx.send(true).expect("stop");
-        let per: Vec<(u64, u64)> = threads
+        let per: Vec<(u64, [f64; 4])> = threads
             .into_iter()
             .map(|h| h.join().expect("worker thread"))
             .collect();
         let stored: Vec<u64> = per.iter().map(|p| p.0).collect();
         println!(
             "{workers} worker(s), batch {}: {reports} reports stored after {:.1} s and evaluated \
-             after {s:.1} s: {:.0} reports/s; stored per worker {stored:?} ({:?} %)",
+             after {s:.1} s: {:.0} reports/s; stored per worker {stored:?} ({:?} %); load \
+             average {load_before} at the start, {load_after} at the end",
             cfg.batch,
             stored_at.unwrap_or(s),
             reports as f64 / s,
@@ -181,6 +195,12 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
                 .map(|&n| (100 * n) / reports as u64)
                 .collect::<Vec<_>>(),
         );
+        for (i, (_, [f, st, a, e])) in per.iter().enumerate() {
+            println!(
+                "  worker {i}: fetching and decoding {f:.1} s, storing {st:.1} s, acknowledging \
+                 {a:.1} s; its evaluator {e:.1} s alongside"
+            );
+        }
         assert_eq!(
             stored.iter().sum::<u64>(),
             reports as u64,
