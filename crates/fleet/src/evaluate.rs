@@ -146,9 +146,11 @@ async fn refresh_trailer_stats<C: GenericClient>(
              FROM trailer_bridge_stats WHERE fleet = $1 AND bridge_id = $2",
             &key,
         ),
+        // Kept by a trigger in the transactions that store the crossings (migration 0014):
+        // count(*) and max(t_enter_ns) per trailer, one row each.
         tx.query(
-            "SELECT trailer, count(*), max(t_enter_ns) FROM crossings
-             WHERE fleet = $1 AND bridge_id = $2 GROUP BY trailer",
+            "SELECT trailer, n_crossings, last_t_ns FROM bridge_trailer_counts
+             WHERE fleet = $1 AND bridge_id = $2",
             &key,
         )
     )?;

@@ -48,6 +48,11 @@ pub const MIGRATIONS: &[Migration] = &[
         name: "0013_web_session_hash",
         sql: include_str!("../migrations/0013_web_session_hash.sql"),
     },
+    Migration {
+        version: 14,
+        name: "0014_trailer_counts",
+        sql: include_str!("../migrations/0014_trailer_counts.sql"),
+    },
 ];
 
 /// Key of the advisory lock held while migrating.
