@@ -141,5 +141,27 @@ fn quick_paper_study_writes_a_consistent_report() {
         let name = png.file_name().and_then(|n| n.to_str()).expect("name");
         assert!(report.contains(name), "REPORT.md does not show {name}");
     }
+    // The prose's verdicts are the claims table's: the noise note names each noise claim
+    // with the verdict its row gives, so the text cannot contradict the table.
+    assert!(!report.contains("{{"), "a placeholder was left unfilled");
+    let noise_note = report
+        .lines()
+        .find(|l| l.starts_with("- **Noise.**"))
+        .expect("the noise note");
+    for id in ["C26", "C27", "C28", "C29"] {
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {id} |")))
+            .expect("claim row");
+        let verdict = row
+            .rsplit("| **")
+            .next()
+            .and_then(|v| v.strip_suffix("** |"))
+            .expect("verdict cell");
+        assert!(
+            noise_note.contains(&format!("{id} {verdict}")),
+            "the noise note says otherwise than row {id} ({verdict}): {noise_note}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -38,6 +38,8 @@ pub struct PeakReading {
     pub band_power: f64,
     /// Highest density over 0.5 .. 25 Hz, (m/s^2)^2/Hz: what dominates the whole spectrum.
     pub global_max_psd: f64,
+    /// Frequency of that highest bin, Hz.
+    pub global_max_freq_hz: f64,
     /// Bin spacing, Hz.
     pub df_hz: f64,
 }
@@ -109,19 +111,22 @@ pub fn spectrum(x: &[f64], fs_hz: f64) -> Result<Spectrum> {
 /// Reads the peak of `spec` in `band`.
 pub fn read_peak(spec: &Spectrum, band: Band) -> Result<PeakReading> {
     let peak = find_peak(spec, band).context("peak search")?;
-    let global_max_psd = spec
+    let (global_max_freq_hz, global_max_psd) = spec
         .freq_hz
         .iter()
         .zip(&spec.density)
         .filter(|(f, _)| (0.5..=KEEP_UP_TO_HZ).contains(*f))
-        .map(|(_, d)| *d)
-        .fold(0.0, f64::max);
+        .fold(
+            (0.0, 0.0),
+            |best, (&f, &d)| if d > best.1 { (f, d) } else { best },
+        );
     Ok(PeakReading {
         peak_psd: peak.bin_psd,
         peak_freq_hz: peak.bin_freq_hz,
         peak_freq_interp_hz: peak.freq_hz,
         band_power: band_power(spec, band).context("band power")?,
         global_max_psd,
+        global_max_freq_hz,
         df_hz: spec.df_hz(),
     })
 }

@@ -110,13 +110,15 @@ fn quarter(
             num(f.df_hz(part)?),
             drop_percent(&peaks)
         );
-        if let Some(g) = f.points(part)?.first()?.global_max_psd
+        let first = f.points(part)?.first()?;
+        if let (Some(g), Some(gf)) = (first.global_max_psd, first.global_max_freq_hz)
             && g > peaks[0]
         {
             ours.push_str(&format!(
-                ". Caveat: the spectrum's maximum ({} at 0 %) is not the bridge peak but the \
-                 cars' wheel hop near 7.8 Hz; the bridge shows as a secondary peak",
-                num(g)
+                ". Caveat: the spectrum's maximum ({} at {} Hz, 0 %) lies outside the peak band; \
+                 the bridge shows as a secondary peak",
+                num(g),
+                num(gf)
             ));
         }
         if model == "Rayleigh"
@@ -125,12 +127,19 @@ fn quarter(
                 f.freqs("fig05-difference-wideband"),
             )
         {
-            ours.push_str(&format!(
-                ". In a wider band (f1 +/- 30 %) the highest bin is the skirt of the cars' wheel \
-                 hop at {} Hz and falls only {:.1} %",
-                num(wf[0]),
-                drop_percent(&w)
-            ));
+            if wf[0] == freqs[0] {
+                ours.push_str(&format!(
+                    ". In a wider band (f1 +/- 30 %) the highest bin at 0 % is the same, {} Hz",
+                    num(wf[0])
+                ));
+            } else {
+                ours.push_str(&format!(
+                    ". In a wider band (f1 +/- 30 %) the highest bin at 0 % moves to {} Hz, \
+                     towards the cars' wheel hop, and falls {:.1} % from 0 to 5 %",
+                    num(wf[0]),
+                    drop_percent(&w)
+                ));
+            }
         }
         Some((falls && near, ours))
     })();

@@ -32,6 +32,9 @@ pub struct Point {
     /// Highest density over 0.5-25 Hz (what dominates the spectrum).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub global_max_psd: Option<f64>,
+    /// Frequency of that highest density, Hz.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub global_max_freq_hz: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub df_hz: Option<f64>,
     /// First natural frequency of the simulated bridge (own modal analysis), Hz.
@@ -118,7 +121,7 @@ pub struct Summary {
     pub crossings: usize,
     pub jobs: usize,
     pub simulate_s: f64,
-    pub method: Vec<String>,
+    pub method: super::report::Method,
     pub damping_levels_percent: Vec<f64>,
     pub experiments: Vec<Experiment>,
     pub displacement: Vec<DisplacementCurve>,
@@ -178,6 +181,7 @@ pub(super) fn point(o: &CaseOutput, r: &PeakReading) -> Point {
         peak_freq_interp_hz: Some(r.peak_freq_interp_hz),
         band_power: Some(r.band_power),
         global_max_psd: Some(r.global_max_psd),
+        global_max_freq_hz: Some(r.global_max_freq_hz),
         df_hz: Some(r.df_hz),
         bridge_f1_hz: Some(o.f1_hz),
         samples: Some(o.window_samples),

@@ -258,7 +258,7 @@ pub fn summarize(plan: &Plan, outputs: &Outputs) -> Result<Summary> {
         crossings: plan.cases.len(),
         jobs: outputs.jobs,
         simulate_s: outputs.simulate_s,
-        method: super::report::method_lines(),
+        method: super::report::Method::of(&plan.size),
         damping_levels_percent: plan.size.damping_levels.to_vec(),
         experiments: ex,
         displacement,

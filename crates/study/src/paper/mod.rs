@@ -64,8 +64,7 @@ pub fn run(args: &PaperArgs) -> Result<()> {
     let sweeps = shipped_section::sweeps(&outputs.cases);
     shipped_section::write_json(&args.out, &sweeps)?;
     let total_s = start.elapsed().as_secs_f64();
-    let shipped_md = shipped_section::markdown(&sweeps);
-    report::write(&args.out, &summary, &claims, &figures, &shipped_md, total_s)?;
+    report::write(&args.out, &summary, &claims, &figures, &sweeps, total_s)?;
     eprintln!(
         "study paper: {} crossings in {:.1} s on {} threads; {}/{} claims held; wrote {}",
         plan.cases.len(),

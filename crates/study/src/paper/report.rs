@@ -1,61 +1,57 @@
-//! Writes `summary.json` (every number) and `REPORT.md` (each claim of the paper beside our
-//! number, held or not, then the tables, the figures and how the study was run).
+//! Writes `summary.json` (every number) and `REPORT.md`: the fixed prose of
+//! `REPORT.template.md`, every number, verdict and table row from this run.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use driveby_vbi::{BridgeConfig, Scheme, SolverSettings};
 use driveby_wire::config::TrailerResonances;
 use serde::Serialize;
 
-use super::analysis::{BAND_HALF_FRACTION, MIN_BAND_HALF_BINS};
+use super::analysis::{BAND_HALF_FRACTION, MIN_BAND_HALF_BINS, WIDE_BAND_HALF_FRACTION};
+use super::cases::{BASE_SPAN_M, BASE_SPEED_MPS, PlanSize};
 use super::claim_list::tally;
 use super::claims::{Claim, num};
-use super::experiments::Summary;
+use super::experiments::{Experiment, Point, Summary, strictly_falling};
 use super::figures::FigureFile;
+use super::shipped_section::{self, Sweep};
 
-/// How the chain was run, for summary.json and the report.
-pub fn method_lines() -> Vec<String> {
-    vec![
-        "Simulator: driveby-vbi, 20-element FE beam, Wilson-theta (theta = 1.420815), dt = 1 ms \
-         (1000 Hz), 100 m approach on the same ISO 8608 profile, vehicle settled on the road \
-         before the run."
-            .into(),
-        "Vehicles: the simulator's quarter-pair and truck-trailer presets (SUBSTITUTE properties \
-         from REFERENCE section 2; the paper's Tables 1 and 4 did not survive)."
-            .into(),
-        "Analysis window: the samples during which the rear sensor axle is on the deck (L / v: \
-         750 samples at 20 m/s over 15 m, 15 000 at 1 m/s), so the difference covers each deck \
-         point once. Single-axle spectra use that axle's own time on the deck; the mid-span \
-         spectrum uses the rear sensor axle's window."
-            .into(),
-        "Alignment: diff(t) = a_rear(t) - a_front(t - d / v) with the speed-derived lag d / v \
-         (dsp::align::align_constant_speed, windowed-sinc fractional delay)."
-            .into(),
-        "PSD: dsp::psd::PeriodogramOptions::paper(): rectangular window over the whole analysis \
-         window, mean removed, zero-padded to the next power of two; one-sided density in \
-         (m/s²)²/Hz (scipy 'density' scaling)."
-            .into(),
-        format!(
-            "Peak: highest bin within f1 +/- {:.0} % or +/- {} bins, whichever is wider (f1 = \
-             first frequency of the simulated bridge from its modal analysis); peak \
-             frequencies are bin frequencies, as the paper reads them. At highway speed the \
-             band holds few bins (two on the 15 m span; the 15 % band alone would hold one on \
-             the 10 m span); a wider band reaches the vehicles' wheel hop.",
-            100.0 * BAND_HALF_FRACTION,
-            MIN_BAND_HALF_BINS
-        ),
-        "Noise: 2 % = noise standard deviation 2 % of each axle channel's standard deviation \
-         over the record (the simulator's convention, REFERENCE section 3), independent on the \
-         two axles; 50 realisations per case (the first is plotted as the paper's single run)."
-            .into(),
-        "Crack study: truck-trailer, undamped beam, vbi::Crack::paper(delta) (crack at 3.75 m, \
-         beam depth 1.1 m)."
-            .into(),
-        "Fleet: vbi::sample_fleet, 10 % overall scatter, 0.5 % or 1 % between the trailer \
-         axles; every member crosses the same bridge and road at every damping level."
-            .into(),
-    ]
+const TEMPLATE: &str = include_str!("REPORT.template.md");
+
+/// How the chain was run: the settings the report's method section quotes.
+#[derive(Debug, Clone, Serialize)]
+pub struct Method {
+    pub beam_elements: usize,
+    pub scheme: Scheme,
+    pub dt_s: f64,
+    pub approach_m: f64,
+    pub slow_approach_m: f64,
+    pub noise_realisations: usize,
+    pub fleet_members: usize,
+    pub band_half_fraction: f64,
+    pub min_band_half_bins: f64,
+    pub wide_band_half_fraction: f64,
+}
+
+impl Method {
+    /// The settings of a study of this size.
+    pub fn of(size: &PlanSize) -> Self {
+        let solver = SolverSettings::default();
+        Self {
+            beam_elements: BridgeConfig::for_span(BASE_SPAN_M).elements,
+            scheme: solver.scheme,
+            dt_s: solver.dt_s,
+            approach_m: size.approach_m,
+            slow_approach_m: size.slow_approach_m,
+            noise_realisations: size.noise_realisations,
+            fleet_members: size.fleet_members,
+            band_half_fraction: BAND_HALF_FRACTION,
+            min_band_half_bins: MIN_BAND_HALF_BINS,
+            wide_band_half_fraction: WIDE_BAND_HALF_FRACTION,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -76,7 +72,7 @@ pub fn write(
     summary: &Summary,
     claims: &[Claim],
     figures: &[FigureFile],
-    shipped_md: &str,
+    sweeps: &[Sweep],
     total_s: f64,
 ) -> Result<()> {
     let json = serde_json::to_string_pretty(&Json {
@@ -86,239 +82,376 @@ pub fn write(
     })
     .context("serialising the summary")?;
     std::fs::write(out.join("summary.json"), json).context("writing summary.json")?;
-    std::fs::write(
-        out.join("REPORT.md"),
-        markdown(summary, claims, figures, shipped_md, total_s),
-    )
-    .context("writing REPORT.md")?;
+    let text = markdown(summary, claims, figures, sweeps, total_s)?;
+    std::fs::write(out.join("REPORT.md"), text).context("writing REPORT.md")?;
     Ok(())
 }
 
-fn markdown(
+/// REPORT.md's text.
+pub fn markdown(
     s: &Summary,
     claims: &[Claim],
     figures: &[FigureFile],
-    shipped_md: &str,
+    sweeps: &[Sweep],
     total_s: f64,
-) -> String {
-    let mut m = String::new();
+) -> Result<String> {
+    crate::template::fill(
+        "paper/REPORT.template.md",
+        TEMPLATE,
+        &values(s, claims, figures, sweeps, total_s),
+    )
+}
+
+/// Placeholder values, inserted under their names.
+struct Values(BTreeMap<String, String>);
+
+impl Values {
+    fn set(&mut self, name: &str, value: impl Into<String>) {
+        self.0.insert(name.to_string(), value.into());
+    }
+}
+
+fn values(
+    s: &Summary,
+    claims: &[Claim],
+    figures: &[FigureFile],
+    sweeps: &[Sweep],
+    total_s: f64,
+) -> BTreeMap<String, String> {
+    let mut v = Values(BTreeMap::new());
     let (held, not_held, not_run) = tally(claims);
-    let _ = writeln!(
-        m,
-        "# `driveby study paper`: the drive-by damping paper reproduced\n"
+    let m = &s.method;
+    v.set(
+        "command",
+        format!(
+            "driveby study paper{}",
+            if s.quick { " --quick" } else { "" }
+        ),
     );
-    let _ = writeln!(
-        m,
-        "Generated by `driveby study paper{}` (seed {}). {} crossings simulated on {} threads \
-         in {:.1} s; whole study {:.1} s.\n",
-        if s.quick { " --quick" } else { "" },
-        s.seed,
-        s.crossings,
-        s.jobs,
-        s.simulate_s,
-        total_s
+    v.set("seed", s.seed.to_string());
+    v.set("crossings", s.crossings.to_string());
+    v.set("jobs", s.jobs.to_string());
+    v.set("simulate_s", format!("{:.1}", s.simulate_s));
+    v.set("total_s", format!("{total_s:.1}"));
+    v.set("run_size", if s.quick { "quick" } else { "full" });
+    v.set(
+        "damping_levels",
+        list(&s.damping_levels_percent, |d| d.to_string()),
     );
-    if s.quick {
-        let _ = writeln!(
-            m,
-            "**Quick mode**: damping levels {:?} % outside the quarter pair, short approaches, \
-             a small fleet and few noise realisations. The numbers below are for testing the \
-             pipeline, not for judging the paper.\n",
-            s.damping_levels_percent
-        );
+    v.set("noise_realisations", m.noise_realisations.to_string());
+    v.set("fleet_members", m.fleet_members.to_string());
+    v.set("approach_m", format!("{}", m.approach_m));
+    v.set("slow_approach_m", format!("{}", m.slow_approach_m));
+    v.set("held", held.to_string());
+    v.set("not_held", not_held.to_string());
+    v.set("not_run", not_run.to_string());
+    v.set("claims_table", claim_rows(claims));
+    v.set("verdict_list", verdict_rows(claims));
+    v.set("table23_rows", table23_rows(s));
+    for id in [
+        "C03", "C06", "C09", "C10", "C13", "C24", "C25", "C26", "C27", "C28", "C29", "C30", "C31",
+    ] {
+        let verdict = claims
+            .iter()
+            .find(|c| c.id == id)
+            .map_or("not checked", |c| c.verdict.text());
+        v.set(&format!("verdict_{id}"), verdict);
     }
-    let _ = writeln!(
-        m,
-        "**{held} claims held, {not_held} not held, {not_run} not run.** Each claim names the \
-         experiments of `summary.json` that check it. The vehicle properties are substitutes, so \
-         absolute PSD levels are not comparable with the paper's; trends are.\n"
-    );
-    let _ = writeln!(m, "## Claims\n");
-    let _ = writeln!(m, "| # | where | the paper says | our numbers | verdict |");
-    let _ = writeln!(m, "|---|---|---|---|---|");
-    for c in claims {
-        let _ = writeln!(
-            m,
-            "| {} | {} | {} | {} | **{}** |",
-            c.id,
-            esc(&c.source),
-            esc(&c.paper),
-            esc(&c.ours),
-            c.verdict.text()
-        );
+    resolution(&mut v, s);
+    noise(&mut v, s);
+    span10(&mut v, s);
+    slow_runs(&mut v, s);
+    midspan(&mut v, s);
+    fleet(&mut v, s);
+    let (setups, fleets) = shipped_section::table_rows(sweeps);
+    v.set("shipped_rows", setups);
+    v.set("shipped_fleet_rows", fleets);
+    let mut figs = String::new();
+    for f in figures {
+        let _ = writeln!(figs, "### {}\n\n![{}]({})\n", f.caption, f.caption, f.file);
     }
-    let _ = writeln!(m, "\n### How each verdict was decided\n");
-    for c in claims {
-        let _ = writeln!(
-            m,
-            "- **{}** ({}): {}. Checked by: {}.",
-            c.id,
-            c.verdict.text(),
-            c.criterion,
-            if c.parts.is_empty() {
+    v.set("figures", figs.trim_end());
+    v.set("elements", m.beam_elements.to_string());
+    v.set(
+        "scheme",
+        match m.scheme {
+            Scheme::WilsonTheta { theta } => format!("Wilson-theta (theta = {theta})"),
+            Scheme::NewmarkAverage => "Newmark average acceleration".to_string(),
+        },
+    );
+    v.set("dt_ms", format!("{}", 1e3 * m.dt_s));
+    v.set("sample_rate_hz", format!("{:.0}", 1.0 / m.dt_s));
+    v.set(
+        "band_percent",
+        format!("{:.0}", 100.0 * m.band_half_fraction),
+    );
+    v.set("min_band_bins", format!("{}", m.min_band_half_bins));
+    v.set(
+        "wide_band_percent",
+        format!("{:.0}", 100.0 * m.wide_band_half_fraction),
+    );
+    v.0
+}
+
+fn list<T>(xs: &[T], f: impl Fn(&T) -> String) -> String {
+    xs.iter().map(f).collect::<Vec<_>>().join(", ")
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("-".to_string(), num)
+}
+
+fn claim_rows(claims: &[Claim]) -> String {
+    let rows: Vec<String> = claims
+        .iter()
+        .map(|c| {
+            format!(
+                "| {} | {} | {} | {} | **{}** |",
+                c.id,
+                esc(&c.source),
+                esc(&c.paper),
+                esc(&c.ours),
+                c.verdict.text()
+            )
+        })
+        .collect();
+    rows.join("\n")
+}
+
+fn verdict_rows(claims: &[Claim]) -> String {
+    let rows: Vec<String> = claims
+        .iter()
+        .map(|c| {
+            let parts = if c.parts.is_empty() {
                 "-".to_string()
             } else {
                 c.parts.join(", ")
-            }
-        );
-    }
-    tables(&mut m, s);
-    notes(&mut m, s);
-    let _ = writeln!(m, "\n{shipped_md}");
-    let _ = writeln!(m, "\n## Figures\n");
-    for f in figures {
-        let _ = writeln!(m, "### {}\n\n![{}]({})\n", f.caption, f.caption, f.file);
-    }
-    let _ = writeln!(m, "## Method\n");
-    for line in &s.method {
-        let _ = writeln!(m, "- {line}");
-    }
-    m
+            };
+            format!(
+                "- **{}** ({}): {}. Checked by: {parts}.",
+                c.id,
+                c.verdict.text(),
+                c.criterion
+            )
+        })
+        .collect();
+    rows.join("\n")
 }
 
-fn tables(m: &mut String, s: &Summary) {
-    let _ = writeln!(
-        m,
-        "\n## Tables 2 and 3: crack depth against first frequency\n"
-    );
-    let _ = writeln!(
-        m,
-        "| crack [% depth] | paper expected [Hz] | our modal f1 [Hz] | paper from Fig. 8 [Hz] | \
-         ours at 1 m/s, road to 4 cycle/m [Hz] | ours at 1 m/s, road to 8 cycle/m [Hz] | ours at 20 m/s [Hz] |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|");
-    let find = |id: &str| s.experiments.iter().find(|e| e.id == id);
+fn find<'a>(s: &'a Summary, id: &str) -> Option<&'a Experiment> {
+    s.experiments.iter().find(|e| e.id == id)
+}
+
+fn first_point<'a>(s: &'a Summary, id: &str) -> Option<&'a Point> {
+    find(s, id)?.points.first()
+}
+
+fn table23_rows(s: &Summary) -> String {
     let (t2, t3, t3f, f7) = (
-        find("table2"),
-        find("table3"),
-        find("table3-fineroad"),
-        find("fig07-crack"),
+        find(s, "table2"),
+        find(s, "table3"),
+        find(s, "table3-fineroad"),
+        find(s, "fig07-crack"),
     );
     let Some(t2) = t2 else {
-        return;
+        return String::new();
     };
-    let cell = |e: Option<&super::experiments::Experiment>, k: usize| {
-        e.and_then(|e| e.points.get(k))
-            .and_then(|p| p.peak_freq_hz)
-            .map_or("-".to_string(), num)
+    let cell = |e: Option<&Experiment>, k: usize| {
+        opt(e.and_then(|e| e.points.get(k)).and_then(|p| p.peak_freq_hz))
     };
-    for (k, p) in t2.points.iter().enumerate() {
-        let paper = t3
-            .and_then(|e| e.points.get(k))
-            .and_then(|q| q.paper_freq_hz)
-            .map_or("-".to_string(), num);
-        let _ = writeln!(
-            m,
-            "| {:.0} | {} | {} | {} | {} | {} | {} |",
-            100.0 * p.crack_delta.unwrap_or(0.0),
-            p.expected_freq_hz.map_or("-".to_string(), num),
-            cell(Some(t2), k),
-            paper,
-            cell(t3, k),
-            cell(t3f, k),
-            cell(f7, k)
-        );
-    }
-    if let Some(p) = t3.and_then(|e| e.points.first()) {
-        let _ = writeln!(
-            m,
-            "\nBin spacing at 1 m/s: {} Hz (1000/16384); at 20 m/s: {} Hz (1000/1024).",
-            p.df_hz.map_or("-".to_string(), num),
-            f7.and_then(|e| e.points.first())
-                .and_then(|p| p.df_hz)
-                .map_or("-".to_string(), num)
-        );
+    let rows: Vec<String> = t2
+        .points
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let paper = opt(t3
+                .and_then(|e| e.points.get(k))
+                .and_then(|q| q.paper_freq_hz));
+            format!(
+                "| {:.0} | {} | {} | {paper} | {} | {} | {} |",
+                100.0 * p.crack_delta.unwrap_or(0.0),
+                opt(p.expected_freq_hz),
+                cell(Some(t2), k),
+                cell(t3, k),
+                cell(t3f, k),
+                cell(f7, k)
+            )
+        })
+        .collect();
+    rows.join("\n")
+}
+
+/// The window and the bins around f1 at highway speed; the band's reach.
+fn resolution(v: &mut Values, s: &Summary) {
+    let p = first_point(s, "fig10-difference");
+    let samples = p.and_then(|p| p.samples);
+    let df = p.and_then(|p| p.df_hz);
+    let f1 = p.and_then(|p| p.bridge_f1_hz);
+    v.set(
+        "window_samples",
+        samples.map_or("-".into(), |n| n.to_string()),
+    );
+    v.set("df_fast_hz", opt(df));
+    v.set("f1_hz", opt(f1));
+    let (below, above) = match (df, f1) {
+        (Some(df), Some(f1)) if df > 0.0 => {
+            (Some((f1 / df).floor() * df), Some((f1 / df).ceil() * df))
+        }
+        _ => (None, None),
+    };
+    v.set("bin_below_f1_hz", opt(below));
+    v.set("bin_above_f1_hz", opt(above));
+    let split = f1.map(|f1| (f1, BASE_SPEED_MPS / (2.0 * BASE_SPAN_M)));
+    v.set("split_low_hz", opt(split.map(|(f, d)| f - d)));
+    v.set("split_high_hz", opt(split.map(|(f, d)| f + d)));
+    v.set(
+        "quarter_peak_hz",
+        opt(first_point(s, "fig05-difference").and_then(|p| p.peak_freq_hz)),
+    );
+    v.set(
+        "quarter_wide_peak_hz",
+        opt(first_point(s, "fig05-difference-wideband").and_then(|p| p.peak_freq_hz)),
+    );
+    v.set("quarter_drop", drop_of(find(s, "fig05-difference")));
+    v.set(
+        "quarter_wide_drop",
+        drop_of(find(s, "fig05-difference-wideband")),
+    );
+    let slow = first_point(s, "table3");
+    v.set("df_slow_hz", opt(slow.and_then(|p| p.df_hz)));
+    v.set(
+        "slow_window_samples",
+        slow.and_then(|p| p.samples)
+            .map_or("-".into(), |n| n.to_string()),
+    );
+}
+
+/// The peak's fall from the first to the last level, percent of the first.
+fn drop_of(e: Option<&Experiment>) -> String {
+    let peaks: Option<Vec<f64>> = e.and_then(|e| e.points.iter().map(|p| p.peak_psd).collect());
+    match peaks.as_deref() {
+        Some([first, .., last]) if *first != 0.0 => {
+            format!("{:.1}", 100.0 * (first - last) / first)
+        }
+        _ => "-".to_string(),
     }
 }
 
-fn first_point<'a>(s: &'a Summary, id: &str) -> Option<&'a super::experiments::Point> {
-    s.experiments.iter().find(|e| e.id == id)?.points.first()
+/// "k of n realisations (x %)" of a noisy experiment.
+fn falls_of(e: Option<&Experiment>) -> String {
+    match e.and_then(|e| Some((e.monotone_fraction?, e.realisations?))) {
+        Some((frac, n)) => format!(
+            "{} of {n} realisations ({:.0} %)",
+            (frac * n as f64).round(),
+            100.0 * frac
+        ),
+        None => "-".to_string(),
+    }
 }
 
-/// An engineer's reading of the results: why the claims that fail, fail.
-fn notes(m: &mut String, s: &Summary) {
-    let _ = writeln!(m, "\n## Reading the results\n");
-    if let Some(p) = first_point(s, "fig10-difference") {
-        let _ = writeln!(
-            m,
-            "- **Resolution.** At 20 m/s over 15 m the window is {} samples, zero-padded to a \
-             power of two: bins {} Hz apart, so the peak can only sit at 4.88 or 5.86 Hz around \
-             f1 = {} Hz (the paper's 5.86 Hz and +/- 0.48 Hz). Frequency shifts from cracks stay \
-             inside one bin (C06); only the peak height carries information at highway speed.",
-            p.samples.unwrap_or(0),
-            p.df_hz.map_or("-".into(), num),
-            p.bridge_f1_hz.map_or("-".into(), num)
-        );
+fn noise(v: &mut Values, s: &Summary) {
+    let (c, a) = (first_point(s, "fig14-roadC"), first_point(s, "fig14-roadA"));
+    v.set("noise_floor_c", opt(c.and_then(|p| p.noise_floor_psd)));
+    v.set("noise_floor_a", opt(a.and_then(|p| p.noise_floor_psd)));
+    v.set("noise_peak_c", opt(c.and_then(|p| p.peak_psd)));
+    v.set("noise_peak_a", opt(a.and_then(|p| p.peak_psd)));
+    v.set("noise_falls_c", falls_of(find(s, "fig14-roadC")));
+    v.set("noise_falls_a", falls_of(find(s, "fig14-roadA")));
+}
+
+fn span10(v: &mut Values, s: &Summary) {
+    let p = first_point(s, "span-span10m");
+    let hop = TrailerResonances::truck_trailer().wheel_hop_hz;
+    v.set(
+        "span10_samples",
+        p.and_then(|p| p.samples)
+            .map_or("-".into(), |n| n.to_string()),
+    );
+    v.set("span10_df_hz", opt(p.and_then(|p| p.df_hz)));
+    v.set("span10_f1_hz", opt(p.and_then(|p| p.bridge_f1_hz)));
+    v.set("span10_peak_hz", opt(p.and_then(|p| p.peak_freq_hz)));
+    v.set("wheel_hop_hz", num(hop));
+    let bins = p
+        .and_then(|p| Some((p.bridge_f1_hz?, p.df_hz?)))
+        .map(|(f1, df)| format!("{:.1}", (hop - f1).abs() / df));
+    v.set("span10_hop_bins", bins.unwrap_or_else(|| "-".into()));
+}
+
+/// Crack depths (percent) whose 1 m/s peak bin is, and is not, the paper's.
+fn matches(e: Option<&Experiment>) -> (String, String) {
+    let Some(e) = e else {
+        return ("-".into(), "-".into());
+    };
+    let (mut hit, mut miss) = (Vec::new(), Vec::new());
+    for p in &e.points {
+        let depth = format!("{:.0}", 100.0 * p.crack_delta.unwrap_or(0.0));
+        match (p.peak_freq_hz, p.paper_freq_hz, p.df_hz) {
+            (Some(ours), Some(paper), Some(df)) if df > 0.0 => {
+                let bins = ((ours - paper) / df).round();
+                if bins == 0.0 {
+                    hit.push(depth);
+                } else {
+                    miss.push(format!("{depth} % ({bins:+.0} bins)"));
+                }
+            }
+            _ => {}
+        }
     }
-    let _ = writeln!(
-        m,
-        "- **Which bin is the peak.** The peak is searched within f1 +/- {:.0} % (at least \
-         {MIN_BAND_HALF_BINS} bins either side). A vehicle \
-         crossing the bridge sees the bridge mode split to f1 +/- v / (2 L) (4.99 and 6.32 Hz \
-         here); the quarter pair's peak sits on the lower branch (4.88 Hz). A wider band \
-         (+/- 30 %) reaches the skirt of the cars' wheel-hop resonance (7.8-8.8 Hz), which the \
-         subtraction does not remove (the bridge excites it) and which hardly depends on \
-         damping: the band choice decides whether the quarter-pair claim holds (C03).",
-        100.0 * BAND_HALF_FRACTION
-    );
-    if let (Some(c), Some(a)) = (first_point(s, "fig14-roadC"), first_point(s, "fig14-roadA")) {
-        let _ = writeln!(
-            m,
-            "- **Noise.** 2 % of an axle channel's standard deviation adds a white floor of {} \
-             (m/s²)²/Hz to the difference (class C; {} on class A), against band peaks of {} and \
-             {}: far too small to disturb the trend, in every realisation. The paper's loss of \
-             reliability with 2 % noise (C27-C29) is therefore not reproduced; it would need a \
-             much larger noise than its stated convention.",
-            c.noise_floor_psd.map_or("-".into(), num),
-            a.noise_floor_psd.map_or("-".into(), num),
-            c.peak_psd.map_or("-".into(), num),
-            a.peak_psd.map_or("-".into(), num)
-        );
+    let none = || "none".to_string();
+    (
+        if hit.is_empty() {
+            none()
+        } else {
+            hit.join(", ")
+        },
+        if miss.is_empty() {
+            none()
+        } else {
+            miss.join(", ")
+        },
+    )
+}
+
+fn slow_runs(v: &mut Values, s: &Summary) {
+    let (hit, miss) = matches(find(s, "table3"));
+    v.set("slow_match", hit);
+    v.set("slow_miss", miss);
+    let (hit, miss) = matches(find(s, "table3-fineroad"));
+    v.set("fine_match", hit);
+    v.set("fine_miss", miss);
+}
+
+fn peak_freqs(e: Option<&Experiment>) -> String {
+    e.map_or("-".into(), |e| {
+        list(&e.points, |p| {
+            p.peak_freq_hz.map_or("-".into(), |f| format!("{f:.2}"))
+        })
+    })
+}
+
+fn falls_text(e: Option<&Experiment>) -> &'static str {
+    let peaks: Option<Vec<f64>> = e.and_then(|e| e.points.iter().map(|p| p.peak_psd).collect());
+    match peaks {
+        Some(p) if strictly_falling(&p) => "falls strictly",
+        Some(_) => "does not fall strictly",
+        None => "is missing",
     }
-    if let Some(p) = first_point(s, "span-span10m") {
-        let _ = writeln!(
-            m,
-            "- **10 m span.** The window is only {} samples (bins {} Hz); the peak bin near \
-             f1 = {} Hz is {} Hz. The substitute trailer's wheel hop ({} Hz) sits on this \
-             span's f1, so the 10 m claims (C24, C25, C28) measure the bridge and the trailer's \
-             own resonance together, and the shipped processor refuses this bridge with this \
-             trailer (section \"The shipped indicator on the same crossings\"). The paper found \
-             the short spans the most sensitive; with this trailer the 10 m span cannot show it.",
-            p.samples.unwrap_or(0),
-            p.df_hz.map_or("-".into(), num),
-            p.bridge_f1_hz.map_or("-".into(), num),
-            p.peak_freq_hz.map_or("-".into(), num),
-            num(TrailerResonances::truck_trailer().wheel_hop_hz)
-        );
-    }
-    let _ = writeln!(
-        m,
-        "- **1 m/s.** The simulator's ISO road stops at 4 cycle/m, so at 1 m/s nothing on the road \
-         excites the bridge above 4 Hz; the bridge line is then only the free vibration left by \
-         the axles arriving, which is weak and, for some crack depths, cancelled by the timing of \
-         the five axles (Fig. 8a). Extending the road to 8 cycle/m (Fig. 8b) gives bridge lines \
-         at the paper's own bins for 0, 10 and 20 %; the 40 % case stays two bins high in both \
-         runs, so Table 3 is not fully met (C09, C10)."
-    );
-    let _ = writeln!(
-        m,
-        "- **Mid-span.** The bridge's own acceleration over the same window also falls with \
-         damping, but from 2 % damping on its highest bin is 4.88 Hz (the forced response while \
-         the vehicle is on the deck): the drive-by difference is in fact steadier at 5.86 Hz \
-         than the bridge-mounted signal (C13)."
-    );
-    let _ = writeln!(
-        m,
-        "- **Fleet.** With 10 % overall scatter the peak varies across vehicles by about 40 % \
-         (coefficient of variation), so one crossing by an unknown vehicle cannot resolve a 1 % \
-         damping step; the mean of 50 crossings can (C30). The between-axle scatter (0.5 % or \
-         1 %) makes no visible difference here, because the road residue left in the difference \
-         is small next to the bridge part (C15), so C31 is not held."
-    );
-    let _ = writeln!(
-        m,
-        "- **Absolute levels.** The vehicle properties are substitutes for the paper's lost \
-         Tables 1 and 4, so absolute PSD values (C16) and which speed is most sensitive (C19) \
-         depend on them; the trends are the comparable part."
-    );
+}
+
+fn midspan(v: &mut Values, s: &Summary) {
+    let rear = find(s, "fig10-midspan");
+    let front = find(s, "fig10-midspan-front-window");
+    v.set("midspan_rear_peaks", peak_freqs(rear));
+    v.set("midspan_rear_falls", falls_text(rear));
+    v.set("midspan_front_peaks", peak_freqs(front));
+    v.set("midspan_front_falls", falls_text(front));
+    v.set("difference_peaks", peak_freqs(find(s, "fig10-difference")));
+}
+
+fn fleet(v: &mut Values, s: &Summary) {
+    let cv = first_point(s, "fig16-axle0.5pct")
+        .and_then(|p| Some((p.peak_psd_std?, p.peak_psd_mean?)))
+        .filter(|(_, mean)| *mean != 0.0)
+        .map(|(std, mean)| format!("{:.0}", 100.0 * std / mean));
+    v.set("fleet_cv_percent", cv.unwrap_or_else(|| "-".into()));
 }

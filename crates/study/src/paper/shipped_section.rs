@@ -100,36 +100,11 @@ pub fn write_json(out: &Path, sweeps: &[Sweep]) -> Result<()> {
     std::fs::write(out.join("shipped.json"), json).context("writing shipped.json")
 }
 
-/// The REPORT.md section.
-pub fn markdown(sweeps: &[Sweep]) -> String {
-    let mut m = String::new();
-    let _ = writeln!(m, "## The shipped indicator on the same crossings\n");
-    let _ = writeln!(
-        m,
-        "The claims above use the paper's method. The processor on the trailer computes \
-         something else: ln of the difference peak over the rear sensor's time on the deck, \
-         divided by the peak a moving-load model of the vehicle predicts at the crossing's \
-         speed, in a band it chooses from the bridge's expected f1 and the trailer's \
-         resonances. Here every crossing of the study is fed to the processor's own analysis \
-         (`driveby_study::shipped`, checked against the processor in \
-         `crates/study/tests/shipped_path.rs`), configured as a bridge owner would: the intact \
-         bridge's f1 and the nominal vehicle. The quarter pair has no resonances in its \
-         design, so its band is the default one.\n"
-    );
-    let fleets: Vec<&Sweep> = sweeps
-        .iter()
-        .filter(|s| s.setup.contains("member"))
-        .collect();
-    let others: Vec<&Sweep> = sweeps
-        .iter()
-        .filter(|s| !s.setup.contains("member"))
-        .collect();
-    let _ = writeln!(
-        m,
-        "| set-up | damping % | shipped indicator | falls strictly | noisy realisations falling |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|");
-    for s in &others {
+/// The report's two tables of this section, as markdown rows: (one row per set-up, one row
+/// per fleet). The prose around them is in `REPORT.template.md`.
+pub fn table_rows(sweeps: &[Sweep]) -> (String, String) {
+    let mut setups = String::new();
+    for s in sweeps.iter().filter(|s| !s.setup.contains("member")) {
         let values: Vec<String> = s
             .value
             .iter()
@@ -153,30 +128,26 @@ pub fn markdown(sweeps: &[Sweep]) -> String {
             "-".into()
         };
         let _ = writeln!(
-            m,
+            setups,
             "| {} | {} | {} | {falls} | {noisy} |",
             s.setup,
             damping.join(", "),
             values.join(", ")
         );
     }
+    let mut fleets = String::new();
     for pct in ["0.5", "1"] {
         let tag = format!("fleet-axle{pct}pct");
-        let of: Vec<&&Sweep> = fleets
+        let of: Vec<&Sweep> = sweeps
             .iter()
-            .filter(|s| s.setup.starts_with(&tag))
+            .filter(|s| s.setup.contains("member") && s.setup.starts_with(&tag))
             .collect();
         if of.is_empty() {
             continue;
         }
         let falling = of.iter().filter(|s| s.falls == Some(true)).count();
         let none = of.iter().filter(|s| s.falls.is_none()).count();
-        let _ = writeln!(
-            m,
-            "\nFleet with {pct} % between-axle scatter: the shipped indicator falls strictly for \
-             {falling} of {} members ({none} without an indicator at some damping level).",
-            of.len()
-        );
+        let _ = writeln!(fleets, "| {pct} % | {} | {falling} | {none} |", of.len());
     }
-    m
+    (setups.trim_end().to_string(), fleets.trim_end().to_string())
 }
