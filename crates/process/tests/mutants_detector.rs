@@ -226,11 +226,17 @@ fn a_fix_returning_behind_a_fast_wheel_speed_restarts_the_progress_from_itself()
     let bridge = deck("a", (0.0, 0.0), (40.0, 0.0));
     let mut det = detector(std::slice::from_ref(&bridge));
     let mut out = Vec::new();
+    // Fixes and unusable ones pushed while a crossing was in progress.
+    let (mut fixes, mut poor) = (0u32, 0u32);
     for k in 0..120 {
         let t = k as f64 * 0.05;
         let front = -10.0 + 10.0 * t;
         let dropout = (5.0..15.0).contains(&front);
         let t_ns = ns(t);
+        if k % 2 == 0 && det.in_crossing() {
+            fixes += 1;
+            poor += u32::from(dropout);
+        }
         if k % 2 == 1 {
             det.push_speed(t_ns, if front > 5.0 { 15.0 } else { 10.0 }, &mut out);
             continue;
@@ -251,6 +257,19 @@ fn a_fix_returning_behind_a_fast_wheel_speed_restarts_the_progress_from_itself()
     let c = crossings(&out);
     assert_eq!(c.len(), 1, "{c:#?}");
     assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+    // The fixes at 1 m to 42 m (the first after the front axle's entry at 0 m, to the one the
+    // rear axle leaves at), the ten at 5 m to 14 m unusable.
+    assert_eq!(
+        (poor, fixes),
+        (10, 42),
+        "the crossing's fixes (the test's own count)"
+    );
+    assert_eq!(
+        (c[0].gnss.poor_fixes, c[0].gnss.fixes),
+        (poor, fixes),
+        "{:?}",
+        c[0].gnss
+    );
     // Dead reckoned from the last fix before the dropout (front at 4 m, 1.4 s) to the last
     // speed sample before the fix returned (2.45 s).
     let dr = c[0].gnss.max_dead_reckoning_s;
@@ -386,4 +405,105 @@ fn the_antennas_lateral_offset_is_taken_off_either_way_round() {
             "heading {heading}: {c:#?}"
         );
     }
+}
+
+#[test]
+fn a_first_fix_exactly_on_the_deck_start_is_joined_late_and_nothing_more() {
+    // The first position is the deck start itself (progress exactly 0): the crossing began
+    // unseen, so it is joined late; the next fixes, from 0 on, start no crossing of their own.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let out = drive_east(&[bridge], 0.0, 3.0, |t| 10.0 * t, |_| 10.0);
+    let got: Vec<_> = crossings(&out).iter().map(|c| c.outcome).collect();
+    assert_eq!(got, vec![Outcome::JoinedLate]);
+    assert!(
+        !out.iter().any(|o| matches!(o, DetectorOutput::Axle(_))),
+        "no axle edges: {out:#?}"
+    );
+}
+
+#[test]
+fn the_reacquire_bound_grows_with_the_distance_dead_reckoned_not_the_samples() {
+    // An 80 m deck at 25 m/s; no fix from 5 m to 30 m onto it (1 s) while the wheel speed
+    // reads 32 m/s: 32.9 m dead-reckoned over eleven speed samples, 5.4 m ahead of the truth.
+    // The bound, 1 m + 3 m + 5 % of 32.9 m = 5.645 m, forgives it; a bound grown by the number
+    // of samples (5 % of about 14) would not.
+    let bridge = deck("a", (0.0, 0.0), (80.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    for k in 0..90 {
+        let t = k as f64 * 0.05;
+        let front = -10.0 + 25.0 * t;
+        if k % 2 == 1 {
+            let wheel = if front > 5.0 { 32.0 } else { 25.0 };
+            det.push_speed(ns(t), wheel, &mut out);
+            continue;
+        }
+        let p = at(front, 0.0);
+        let fix = GnssFix {
+            t_ns: ns(t),
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            speed_mps: 25.0,
+            heading_deg: 90.0,
+            fix: if (5.0..30.0).contains(&front) { 0 } else { 3 },
+            satellites: 12,
+        };
+        det.push_fix(&fix, &mut out);
+    }
+    det.finish(ns(4.5), &mut out);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+}
+
+#[test]
+fn a_silence_of_max_gap_s_is_bridged_and_a_longer_one_is_a_gap() {
+    let bridge = deck("a", (0.0, 0.0), (40.0, 0.0));
+    let cfg = DetectorConfig::default();
+    let run = |silent_steps: usize| {
+        let mut det = detector(std::slice::from_ref(&bridge));
+        let mut out = Vec::new();
+        // 10 m/s; from 5 m onto the deck (step 30) nothing for `silent_steps` steps of 50 ms.
+        for k in (0..120).filter(|&k| k <= 30 || k > 30 + silent_steps) {
+            let front = -10.0 + 0.5 * k as f64;
+            step(&mut det, k, (front, 0.0), 10.0, 90.0, &mut out);
+        }
+        det.finish(ns(6.0), &mut out);
+        crossings(&out)
+    };
+    // Updates 2 s apart (steps 30 and 70): exactly max_gap_s, bridged.
+    assert_eq!(cfg.max_gap_s, 2.0);
+    let c = run(39);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+    // 2.05 s apart: a data gap.
+    let c = run(40);
+    assert_eq!(
+        c.first().map(|c| c.outcome),
+        Some(Outcome::DataGap),
+        "{c:#?}"
+    );
+}
+
+#[test]
+fn joining_late_needs_an_axle_still_on_the_deck() {
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let first_at = |m: f64| {
+        let out = drive_east(
+            std::slice::from_ref(&bridge),
+            0.0,
+            1.0,
+            |t| m + 10.0 * t,
+            |_| 10.0,
+        );
+        crossings(&out)
+            .iter()
+            .map(|c| c.outcome)
+            .collect::<Vec<_>>()
+    };
+    // First seen with the front axle 16 m along: the rear axle (2 m behind) is still on the
+    // 15 m deck.
+    assert_eq!(first_at(16.0), vec![Outcome::JoinedLate]);
+    // 20 m along, both axles are off it: nothing to report.
+    assert_eq!(first_at(20.0), vec![]);
 }
