@@ -48,6 +48,12 @@ fn report(i: usize, value: f64, speed_mps: f64, fall: f64) -> CrossingReport {
     }
 }
 
+/// A way to make a good report unusable, and what it is.
+type Spoil = (&'static str, fn(&mut CrossingReport));
+
+/// A set's values, speeds and expected falls.
+type Columns = [Vec<f64>; 3];
+
 fn baselines() -> Baselines {
     Baselines::new(
         BaselineConfig::default(),
@@ -67,7 +73,7 @@ fn only_complete_clean_finite_crossings_that_moved_are_usable() {
         Some((-24.0, 1e-3, 0.2)),
         "any speed above 0"
     );
-    let spoil: [(&str, fn(&mut CrossingReport)); 9] = [
+    let spoil: [Spoil; 9] = [
         ("standing", |r| r.speed_mps = 0.0),
         ("speed NaN", |r| r.speed_mps = f64::NAN),
         ("incomplete", |r| r.complete = false),
@@ -112,7 +118,7 @@ fn the_alarm_refuses_columns_that_do_not_line_up() {
     let alarm = |base: [&[f64]; 3], cur: [&[f64]; 3]| change_alarm("demo-15m", base, cur, 0.05);
     assert!(alarm([&v, &s, &f], [&cv, &cs, &cf]).is_some(), "lined up");
     let short = |x: &[f64]| x[1..].to_vec();
-    let cases: [(&str, [Vec<f64>; 3], [Vec<f64>; 3]); 4] = [
+    let cases: [(&str, Columns, Columns); 4] = [
         (
             "baseline speeds",
             [v.clone(), short(&s), f.clone()],
