@@ -57,7 +57,7 @@ use std::sync::Arc;
 use mcap::records::{Metadata, Record, op};
 use mcap::{Channel, Message, Schema};
 
-use layout::{RECORD_HEADER_LEN, check_chunk, check_record_layout, open_chunk};
+use layout::{ChunkOpener, RECORD_HEADER_LEN, check_chunk, check_record_layout};
 
 /// The 8 bytes every MCAP file starts with.
 pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -162,6 +162,11 @@ pub struct McapReader<R> {
     summary_channels: HashMap<u16, Arc<Channel<'static>>>,
     queue: VecDeque<Result<McapItem, McapReadError>>,
     stats: ReadStats,
+    /// Opens the chunks, one decompression context for the whole file (out only while a chunk
+    /// is being opened).
+    opener: Option<ChunkOpener>,
+    /// The chunk being opened (opcode, length, body), its allocation kept between chunks.
+    chunk: Vec<u8>,
 }
 
 impl McapReader<BufReader<File>> {
@@ -215,6 +220,8 @@ impl<R: Read + Seek> McapReader<R> {
             summary_channels,
             queue: VecDeque::new(),
             stats: ReadStats::default(),
+            opener: Some(ChunkOpener::new(limit)),
+            chunk: Vec::new(),
         })
     }
 
@@ -376,29 +383,60 @@ impl<R: Read + Seek> McapReader<R> {
         if candidate && layout.crc == 0 {
             return Err("chunk without CRC".to_owned());
         }
-        let mut record = Vec::with_capacity(RECORD_HEADER_LEN + body.len());
+        let mut record = std::mem::take(&mut self.chunk);
+        record.clear();
         record.extend_from_slice(&header);
         record.extend_from_slice(body);
-        let (records, damage) = open_chunk(&record, self.limit);
+        let limit = self.limit;
+        let mut opener = self
+            .opener
+            .take()
+            .unwrap_or_else(|| ChunkOpener::new(limit));
+        let damage = if candidate {
+            // A candidate must open whole before any of its records is taken.
+            let (records, damage) = opener.open_owned(&record);
+            if damage.is_none() {
+                for (k, r) in records.into_iter().enumerate() {
+                    self.take_chunk_record(offset, &layout.compression, k, r.opcode, &r.body);
+                }
+            }
+            damage
+        } else {
+            // A chunk met in normal reading: each record taken straight from the reader's
+            // buffer, copied once (a message's data into the message).
+            let mut k = 0usize;
+            opener.open(&record, |opcode, body| {
+                self.take_chunk_record(offset, &layout.compression, k, opcode, body);
+                k += 1;
+            })
+        };
+        self.opener = Some(opener);
+        self.chunk = record;
         if candidate && damage.is_some() {
             return Err(damage.unwrap_or_default());
-        }
-        for (k, r) in records.into_iter().enumerate() {
-            if let Err(what) = self.take_record(r.opcode, &r.body) {
-                // The chunk validated (or has no CRC): report the record and go on inside it.
-                self.corrupt(
-                    offset,
-                    format!(
-                        "record {k} of the {} chunk: {what}",
-                        describe(&layout.compression)
-                    ),
-                );
-            }
         }
         self.last_chunk_at = Some(offset);
         match damage {
             Some(what) => Err(what),
             None => Ok(()),
+        }
+    }
+
+    /// Takes record `k` of the chunk at `offset`; a record that does not parse is reported and
+    /// reading goes on inside the chunk (it validated, or has no CRC).
+    fn take_chunk_record(
+        &mut self,
+        offset: u64,
+        compression: &str,
+        k: usize,
+        opcode: u8,
+        body: &[u8],
+    ) {
+        if let Err(what) = self.take_record(opcode, body) {
+            self.corrupt(
+                offset,
+                format!("record {k} of the {} chunk: {what}", describe(compression)),
+            );
         }
     }
 

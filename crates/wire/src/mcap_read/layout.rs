@@ -203,34 +203,77 @@ pub(super) struct InnerRecord {
     pub body: Vec<u8>,
 }
 
-/// Opens a chunk already checked by [`check_chunk`]: decompression and CRC validation by mcap's
+/// Opens chunks already checked by [`check_chunk`]: decompression and CRC validation by mcap's
 /// sans-io `LinearReader` (CRC checked over the whole chunk before any record is yielded), with
-/// the record-length limit. Returns the records read and, if reading stopped early, why.
-pub(super) fn open_chunk(record: &[u8], limit: usize) -> (Vec<InnerRecord>, Option<String>) {
-    let options = LinearReaderOptions::default()
-        .with_skip_start_magic(true)
-        .with_skip_end_magic(true)
-        .with_prevalidate_chunk_crcs(true)
-        .with_record_length_limit(limit);
-    let mut reader = LinearReader::new_with_options(options);
-    let mut fed = 0usize;
-    let mut out = Vec::new();
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(want)) => {
-                let n = want.min(record.len() - fed);
-                reader.insert(n).copy_from_slice(&record[fed..fed + n]);
-                reader.notify_read(n);
-                fed += n;
-            }
-            Ok(LinearReadEvent::Record { opcode, data }) => out.push(InnerRecord {
-                opcode,
-                body: data.to_vec(),
-            }),
-            Err(e) => return (out, Some(chunk_error(e))),
+/// the record-length limit. One `LinearReader` serves chunk after chunk, so that its
+/// decompressors' contexts and its buffers are made once per file rather than once per chunk;
+/// after a chunk that fails it is replaced, so no state of a damaged chunk reaches the next.
+pub(super) struct ChunkOpener {
+    reader: LinearReader,
+    limit: usize,
+}
+
+impl ChunkOpener {
+    pub(super) fn new(limit: usize) -> Self {
+        Self {
+            reader: Self::fresh(limit),
+            limit,
         }
     }
-    (out, None)
+
+    fn fresh(limit: usize) -> LinearReader {
+        let options = LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(limit);
+        LinearReader::new_with_options(options)
+    }
+
+    /// Feeds one chunk `record` (its opcode, length and body) and hands each inner record to
+    /// `each`, borrowed from the reader's buffer. Returns why reading stopped early, if it did.
+    pub(super) fn open(
+        &mut self,
+        record: &[u8],
+        mut each: impl FnMut(u8, &[u8]),
+    ) -> Option<String> {
+        let mut fed = 0usize;
+        let damage = loop {
+            let Some(event) = self.reader.next_event() else {
+                // The reader only ends at an end of input, which it is never given.
+                break Some("chunk reader ended early".to_owned());
+            };
+            match event {
+                // Asked for more once the whole chunk is in: it waits at the next record's
+                // start, ready for the next chunk.
+                Ok(LinearReadEvent::ReadRequest(_)) if fed == record.len() => break None,
+                Ok(LinearReadEvent::ReadRequest(want)) => {
+                    let n = want.min(record.len() - fed);
+                    self.reader.insert(n).copy_from_slice(&record[fed..fed + n]);
+                    self.reader.notify_read(n);
+                    fed += n;
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => each(opcode, data),
+                Err(e) => break Some(chunk_error(e)),
+            }
+        };
+        if damage.is_some() {
+            self.reader = Self::fresh(self.limit);
+        }
+        damage
+    }
+
+    /// As [`open`](Self::open), the records collected.
+    pub(super) fn open_owned(&mut self, record: &[u8]) -> (Vec<InnerRecord>, Option<String>) {
+        let mut out = Vec::new();
+        let damage = self.open(record, |opcode, data| {
+            out.push(InnerRecord {
+                opcode,
+                body: data.to_vec(),
+            })
+        });
+        (out, damage)
+    }
 }
 
 /// mcap's chunk errors in words.
