@@ -12,7 +12,10 @@
 //!    the window in the state machine.
 //!
 //! `cargo bench -p driveby-process --bench throughput`; `DRIVEBY_BENCH_LIVE_BLOCKS` (default 9,
-//! 6.4 s each) sets the length of the real-time run.
+//! 6.4 s each) sets the length of the real-time run, `DRIVEBY_BENCH_ANALYZE_ROUNDS` (default 7)
+//! the rounds of 1. (memory and file interleaved, best of each printed), and
+//! `DRIVEBY_BENCH_ANALYZE_ONLY` (set) stops after 1., `DRIVEBY_BENCH_ANALYZE_KEEP=DIR` keeps
+//! the hour's recordings in DIR (for timing `driveby analyze` on them).
 
 mod route;
 
@@ -27,6 +30,8 @@ use driveby_process::report::CrossingReport;
 use driveby_testkit::publisher::{SimPublisher, unique_services};
 use driveby_testkit::{McapSink, Msg, T0_NS, demo_bridge};
 use driveby_wire::config::{ProcessConfig, TrailerConfig};
+use driveby_wire::mcap_read::{McapItem, McapReader, ReadOptions};
+use driveby_wire::topics::{self, Decode, TrailerAccelMsg};
 use route::Route;
 
 /// CPU time of the calling thread, ns.
@@ -35,6 +40,17 @@ fn thread_cpu_ns() -> u64 {
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse().ok())
         .unwrap_or(0)
+}
+
+/// The shortest of `n` timed runs of `f`, s.
+fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn reports(outs: Vec<Output>, into: &mut Vec<CrossingReport>) -> bool {
@@ -89,28 +105,10 @@ fn main() {
         bytes.len() as f64 / 1e6,
         t.elapsed().as_secs_f64()
     );
-    let mut times = Vec::new();
-    for _ in 0..3 {
-        let t = Instant::now();
-        let mut p = Processor::new(&bridges, &trailer, &cfg);
-        let s = feed_bytes(&bytes, "hour.mcap", &mut p).expect("readable");
-        p.finish();
-        let mut rs = Vec::new();
-        reports(p.take_outputs(), &mut rs);
-        let el = t.elapsed().as_secs_f64();
-        println!(
-            "    feed_bytes: {} messages, {}: {el:.3} s = {:.0}x real time",
-            s.messages,
-            summary(&rs),
-            hour.seconds() / el
-        );
-        times.push(el);
-    }
     // The same hour with the samples as JSON, as recordings were before the protobuf sample
     // topics, timed in the same run for the ratio.
     let json = {
         use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
-        use driveby_wire::topics;
         let options = WriterOptions {
             chunk_size: 16 * 1024,
             ..WriterOptions::default()
@@ -133,30 +131,23 @@ fn main() {
         w.finish().expect("finish");
         w.into_inner().into_inner()
     };
-    let mut json_times = Vec::new();
-    for _ in 0..3 {
-        let t = Instant::now();
+    let json_best = best_of(3, || {
         let mut p = Processor::new(&bridges, &trailer, &cfg);
         feed_bytes(&json, "hour-json.mcap", &mut p).expect("readable");
         p.finish();
-        json_times.push(t.elapsed().as_secs_f64());
-    }
-    json_times.sort_by(f64::total_cmp);
-    let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+    });
     println!(
-        "    the same hour with JSON samples ({:.1} MB): best {:.3} s = {:.0}x real time; \
-         protobuf is {:.2}x as fast",
+        "    the same hour with JSON samples ({:.1} MB): best of 3 {:.3} s = {:.0}x real time",
         json.len() as f64 / 1e6,
-        json_times[0],
-        hour.seconds() / json_times[0],
-        json_times[0] / best
+        json_best,
+        hour.seconds() / json_best
     );
     drop(json);
     // The same hour as the daemon records it: each sample a 16-bit count of the DBC's 1 mm/s²
     // (rounded here, as a node sends it) written as counts with their scale.
     let counts = {
         use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
-        use driveby_wire::topics::{self, QuantizedAccel, Quantum};
+        use driveby_wire::topics::{QuantizedAccel, Quantum};
         let q = Quantum {
             scale_mps2: 0.001,
             offset_mps2: 0.0,
@@ -190,47 +181,102 @@ fn main() {
         w.finish().expect("finish");
         w.into_inner().into_inner()
     };
-    let mut count_times = Vec::new();
-    for _ in 0..3 {
-        let t = Instant::now();
-        let mut p = Processor::new(&bridges, &trailer, &cfg);
-        feed_bytes(&counts, "hour-counts.mcap", &mut p).expect("readable");
-        p.finish();
-        count_times.push(t.elapsed().as_secs_f64());
-    }
-    count_times.sort_by(f64::total_cmp);
-    println!(
-        "    the same hour as the daemon records it, samples as 16-bit counts ({:.1} MB): \
-         best {:.3} s = {:.0}x real time",
-        counts.len() as f64 / 1e6,
-        count_times[0],
-        hour.seconds() / count_times[0]
-    );
-    drop(counts);
-    let dir = std::env::temp_dir().join(format!("driveby-bench-{}", std::process::id()));
+    // Each recording from memory (`feed_bytes`) and from a file (`feed_file`, what `driveby
+    // analyze` calls), in interleaved rounds so that load on the machine falls on all alike.
+    let keep = std::env::var_os("DRIVEBY_BENCH_ANALYZE_KEEP").map(std::path::PathBuf::from);
+    let dir = keep.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("driveby-bench-{}", std::process::id()))
+    });
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("hour.mcap");
-    std::fs::write(&path, &bytes).expect("write recording");
-    drop(bytes);
-    let t = Instant::now();
-    let mut p = Processor::new(&bridges, &trailer, &cfg);
-    feed_file(&path, &mut p).expect("readable");
-    p.finish();
-    let el = t.elapsed().as_secs_f64();
-    let mut rs = Vec::new();
-    reports(p.take_outputs(), &mut rs);
-    let _ = std::fs::remove_dir_all(&dir);
-    times.sort_by(f64::total_cmp);
-    println!(
-        "    feed_file (temp file): {}: {el:.3} s = {:.0}x real time",
-        summary(&rs),
-        hour.seconds() / el
-    );
-    println!(
-        "RESULT analyze one hour: best {:.3} s = {:.0}x real time (target >= 1000x)",
-        times[0],
-        hour.seconds() / times[0]
-    );
+    let rounds = std::env::var("DRIVEBY_BENCH_ANALYZE_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(7usize);
+    let mut rows = Vec::new();
+    for (name, data) in [("float32 protobuf", bytes), ("16-bit counts", counts)] {
+        let path = dir.join(format!("hour-{}.mcap", name.replace(' ', "-")));
+        std::fs::write(&path, &data).expect("write recording");
+        let (mut mem, mut file) = (Vec::new(), Vec::new());
+        let mut last = Vec::new();
+        for _ in 0..rounds {
+            let t = Instant::now();
+            let mut p = Processor::new(&bridges, &trailer, &cfg);
+            let s = feed_bytes(&data, "hour.mcap", &mut p).expect("readable");
+            p.finish();
+            mem.push(t.elapsed().as_secs_f64());
+            let from_memory = (s.messages, p.take_outputs().len());
+            let t = Instant::now();
+            let mut p = Processor::new(&bridges, &trailer, &cfg);
+            let s = feed_file(&path, &mut p).expect("readable");
+            p.finish();
+            file.push(t.elapsed().as_secs_f64());
+            last.clear();
+            let outs = p.take_outputs();
+            assert_eq!(
+                from_memory,
+                (s.messages, outs.len()),
+                "file and memory differ"
+            );
+            reports(outs, &mut last);
+        }
+        let [m, f] = [&mem, &file].map(|v| v.iter().copied().fold(f64::INFINITY, f64::min));
+        println!(
+            "    {name} ({:.1} MB, {}): feed_bytes best of {rounds} {m:.3} s = {:.0}x, \
+             feed_file {f:.3} s = {:.0}x real time; file / memory {:.2}",
+            data.len() as f64 / 1e6,
+            summary(&last),
+            hour.seconds() / m,
+            hour.seconds() / f,
+            f / m
+        );
+        // The stages of the file path: the reader alone (chunks read, CRC-checked,
+        // decompressed, messages parsed), then with the messages decoded, no processor.
+        let read = best_of(rounds, || {
+            let reader = McapReader::open(&path, ReadOptions::default()).expect("readable");
+            let n: usize = reader
+                .map(|m| match m {
+                    Ok(McapItem::Message(m)) => m.data.len(),
+                    _ => 0,
+                })
+                .sum();
+            assert!(n > 0, "messages");
+        });
+        let decode = best_of(rounds, || {
+            let reader = McapReader::open(&path, ReadOptions::default()).expect("readable");
+            let mut samples = 0usize;
+            for m in reader {
+                let Ok(McapItem::Message(m)) = m else {
+                    continue;
+                };
+                if m.channel.topic == topics::TRAILER_ACCEL.name {
+                    let a = TrailerAccelMsg::decode(&m.channel.message_encoding, &m.data)
+                        .expect("decodes");
+                    samples += a.samples_mps2.len();
+                }
+            }
+            assert!(samples > 0, "samples");
+        });
+        println!(
+            "      stages through the file: reader {read:.3} s ({:.0}x), + decode {decode:.3} s \
+             ({:.0}x), + processor {f:.3} s",
+            hour.seconds() / read,
+            hour.seconds() / decode
+        );
+        rows.push((name, f));
+    }
+    if keep.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    for (name, f) in rows {
+        println!(
+            "RESULT analyze one hour through a file ({name}): best {f:.3} s = {:.0}x real time \
+             (target >= 10000x)",
+            hour.seconds() / f
+        );
+    }
+    if std::env::var_os("DRIVEBY_BENCH_ANALYZE_ONLY").is_some() {
+        return;
+    }
 
     // --- 2a/3a. the state machine alone over the hour -------------------------------------
     let mut hour = new_hour();
