@@ -2,8 +2,11 @@
 //! streams acquisition produces (1 kHz axle batches, 10 Hz GNSS fixes placed along the deck,
 //! 10 Hz speed, the simulation truth), as MCAP recordings in the `wire::topics` format, as
 //! typed messages for a processor, or published through iceoryx2 by [`publisher`] as
-//! `driveby acquire` would. For tests and benchmarks only: it panics on failure.
+//! `driveby acquire` would; with the feature `fleet`, the real servers of the fleet's and the
+//! dashboard's tests ([`fleet`]). For tests and benchmarks only: it panics on failure.
 
+#[cfg(feature = "fleet")]
+pub mod fleet;
 pub mod publisher;
 
 use std::path::Path;

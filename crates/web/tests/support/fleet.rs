@@ -4,18 +4,17 @@
 //! Nothing is written to the fleet's tables by the test itself.
 
 use std::collections::BTreeSet;
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use driveby_fleet::config::{FleetConfig, UplinkConfig};
+use driveby_fleet::config::FleetConfig;
 use driveby_fleet::ingest::{IngestStats, run_worker};
 use driveby_fleet::statistic::StatConfig;
 use driveby_fleet::uplink::Uplink;
 use driveby_process::store::Store;
 use tokio::sync::watch;
 
-use super::common::{NatsCluster, Postgres, TempDir, User, real_report, wait_for};
+use super::common::{NatsCluster, Postgres, TempDir, User, real_report, uplink_config, wait_for};
 use super::now_ns;
 
 const DAY_NS: i64 = 86_400_000_000_000;
@@ -147,20 +146,4 @@ pub fn ingest_fleet(pg: &Postgres, bridges: &[FleetBridge], days: i64) {
         }
         worker.await.expect("worker ends");
     });
-}
-
-fn uplink_config(cluster: &NatsCluster, dir: &Path, trailer: &str, store: &Path) -> UplinkConfig {
-    let mut cfg = UplinkConfig::new(
-        "acme",
-        trailer,
-        store.to_path_buf(),
-        dir.join(format!("{trailer}.uplink.sqlite")),
-        cluster.urls(),
-        User::trailer(trailer).credentials(),
-    )
-    .expect("uplink config");
-    cfg.poll_interval = Duration::from_millis(50);
-    cfg.backoff_min = Duration::from_millis(50);
-    cfg.backoff_max = Duration::from_millis(500);
-    cfg
 }

@@ -1,12 +1,10 @@
-//! What the dashboard's tests share: a throwaway PostgreSQL (the fleet tests' harness), the
-//! server started for real on a free loopback port, a small HTTP/1.1 client over a socket,
-//! logins, and a seeded database: two fleets whose crossings are real processor reports,
+//! What the dashboard's tests share: a throwaway PostgreSQL (the fleet tests' harness, from
+//! `driveby_testkit::fleet`), the server started for real on a free loopback port, a small
+//! HTTP/1.1 client over a socket, logins, and a seeded database: two fleets whose crossings are real processor reports,
 //! with evaluations and alarms in the shape of the fleet's 0002 contract tables ([`seed`]), or
 //! a fleet fed through the real uplink, NATS and ingest ([`fleet`]).
 #![allow(dead_code)]
 
-#[path = "../../../fleet/tests/common/mod.rs"]
-pub mod common;
 pub mod fleet;
 
 use std::io::{Read, Write};
@@ -17,7 +15,9 @@ use driveby_web::auth::Role;
 use driveby_web::server::{WebConfig, serve_blocking};
 use driveby_web::watch;
 
-pub use common::{Postgres, real_report};
+pub use common::{Postgres, real_report, with_pg};
+/// The real servers and reports of the fleet's tests, shared through the test-support crate.
+pub use driveby_testkit::fleet as common;
 
 /// The server on its own thread; stopped when dropped.
 pub struct Server {
@@ -230,21 +230,6 @@ pub fn login(addr: SocketAddr, user: &str, password: &str) -> Login {
 
 /// The password every test account gets.
 pub const PASSWORD: &str = "correct horse battery";
-
-/// Runs `f` with a client of the test database on a small runtime.
-pub fn with_pg<T>(pg: &Postgres, f: impl AsyncFnOnce(&tokio_postgres::Client) -> T) -> T {
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("runtime");
-    rt.block_on(async {
-        let mut c = driveby_fleet::pg::connect(&pg.conn_str())
-            .await
-            .expect("connect");
-        driveby_fleet::pg::migrate(&mut c).await.expect("migrate");
-        f(&c).await
-    })
-}
 
 /// Creates accounts through the accounts module.
 pub fn add_users(pg: &Postgres, users: &[(&str, &str, Role)]) {

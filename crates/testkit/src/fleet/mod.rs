@@ -1,0 +1,71 @@
+//! Real servers for the fleet's and the dashboard's tests (feature `fleet`): a 3-node NATS
+//! JetStream cluster ([`nats`]) and a throwaway PostgreSQL cluster ([`postgres`]), each on free
+//! loopback ports in its own temporary directory and stopped when its guard drops; trailer
+//! results stores filled with real crossing reports ([`reports`]); and the small tools they
+//! share: temporary directories, free ports, waiting for a condition.
+
+pub mod nats;
+pub mod postgres;
+pub mod reports;
+
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+pub use nats::{NatsCluster, User, uplink_config};
+pub use postgres::{Postgres, with_pg};
+pub use reports::{fill_store, fleet_count, fleet_rows, real_report};
+
+/// The fleet every test trailer belongs to.
+pub const FLEET: &str = "acme";
+
+/// A directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        static N: AtomicU32 = AtomicU32::new(0);
+        let p = std::env::temp_dir().join(format!(
+            "driveby-fleet-{tag}-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).expect("temp dir");
+        Self(p)
+    }
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A port nobody listens on right now.
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// Polls `f` until it returns `Some`, failing the test with `what` after `limit`.
+pub async fn wait_for<T, F, Fut>(what: &str, limit: Duration, mut f: F) -> T
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Option<T>>,
+{
+    let end = Instant::now() + limit;
+    loop {
+        if let Some(v) = f().await {
+            return v;
+        }
+        assert!(Instant::now() < end, "timed out waiting for {what}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
