@@ -176,6 +176,22 @@ async fn a_crossings_raw_window_reaches_its_trailers_bucket_and_python_mcap_read
         .expect("the window by crossing identity");
     let mut bytes = Vec::new();
     object.read_to_end(&mut bytes).await.expect("read window");
+    // Sizes for BENCHMARKS.md: the excerpt is what crosses the link; the bucket's stream holds
+    // it in chunks with their headers and the object's metadata, per replica.
+    let on_disk = js
+        .get_stream(format!("OBJ_{}", window_bucket(FLEET, "ta")))
+        .await
+        .expect("the bucket's stream")
+        .info()
+        .await
+        .expect("its info")
+        .state
+        .bytes;
+    println!(
+        "raw window of one crossing: {} B excerpt on the wire, {on_disk} B in its bucket's \
+         stream per replica",
+        bytes.len()
+    );
     let excerpt = dir.path().join("excerpt.mcap");
     std::fs::write(&excerpt, &bytes).expect("write excerpt");
 
