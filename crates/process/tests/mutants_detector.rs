@@ -507,3 +507,26 @@ fn joining_late_needs_an_axle_still_on_the_deck() {
     // 20 m along, both axles are off it: nothing to report.
     assert_eq!(first_at(20.0), vec![]);
 }
+
+#[test]
+fn a_negative_wheel_speed_is_ignored() {
+    // Good fixes at 10 m/s, every wheel speed sample negative (a sign error upstream): the
+    // samples carry nothing, so the edges are the fixes' own, interpolated to the true times.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    for k in 0..80 {
+        let front = -10.05 + 0.5 * k as f64;
+        let speed = if k % 2 == 1 { -10.0 } else { 10.0 };
+        step(&mut det, k, (front, 0.0), speed, 90.0, &mut out);
+    }
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
+    // Front in at 10.05 m / 10 m/s, rear out 17 m later.
+    let s = |t_ns: u64| (t_ns - ns(0.0)) as f64 * 1e-9;
+    let front_in = s(c[0].t_front_enter_ns);
+    let rear_out = s(c[0].t_rear_exit_ns.expect("rear exit"));
+    assert!((front_in - 1.005).abs() < 1e-4, "{front_in}");
+    assert!((rear_out - 2.705).abs() < 1e-4, "{rear_out}");
+}
