@@ -40,6 +40,10 @@ for path in sorted(glob.glob(str(out / "daemon" / "*.mcap"))):
                 frames.append((m["id"], m["extended"], m["data_hex"].upper()))
             else:
                 accel[m["axle"]].extend(m["samples_mps2"])
+# The guest's probe frames (id 0x7FE, lib.sh), sent until the daemon had opened its recording.
+probes = [f for f in frames if f[0] == 0x7FE and not f[1]]
+frames = [f for f in frames if not (f[0] == 0x7FE and not f[1])]
+assert probes and all(f[2] == "00" for f in probes), f"probe frames: {probes}"
 assert frames == log, f"/can/frames differs from the log: {len(frames)} vs {len(log)} frames"
 print(f"check: the daemon's /can/frames equals the candump log frame for frame ({len(log)} frames)")
 db = cantools.database.load_file(dbc)
