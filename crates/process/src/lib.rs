@@ -12,6 +12,7 @@
 //! | [`processor`] | all of the above as one sans-io state machine, fed by live and offline paths |
 //! | [`recording`] | offline input: MCAP recordings in the `wire::topics` format |
 //! | [`live`] | live input: iceoryx2 subscribers on a WaitSet, and the `/crossing/report` publisher |
+//! | [`reorder`] | the live inputs in time order across their services |
 //! | [`store`] | SQLite results store with migrations and a non-blocking writer thread |
 //!
 //! ```
@@ -33,6 +34,7 @@ pub mod error;
 pub mod live;
 pub mod processor;
 pub mod recording;
+pub mod reorder;
 pub mod report;
 pub mod series;
 pub mod store;

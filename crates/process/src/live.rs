@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
 use driveby_wire::ipc::{AccelBatch, CrossingReportJson, GnssFix, SpeedSample};
 use driveby_wire::ipc_services::IpcError;
+
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -23,6 +24,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 
 use crate::error::{ProcessError, Result};
 use crate::processor::{Output, Processor};
+use crate::reorder::Reorder;
 use crate::report::CrossingReport;
 
 type Svc = ipc::Service;
@@ -170,16 +172,6 @@ enum Item {
     Speed(SpeedSample),
 }
 
-impl Item {
-    fn t_ns(&self) -> u64 {
-        match self {
-            Item::Accel(b) => b.t_ns,
-            Item::Gnss(f) => f.t_ns,
-            Item::Speed(v) => v.t_ns,
-        }
-    }
-}
-
 fn feed(processor: &mut Processor, item: &Item) {
     match item {
         Item::Accel(b) => {
@@ -190,6 +182,24 @@ fn feed(processor: &mut Processor, item: &Item) {
         }
         Item::Gnss(f) => processor.push_fix(f),
         Item::Speed(v) => processor.push_speed(v.t_ns, v.speed_mps),
+    }
+}
+
+/// Feeds `items` (in time order) and hands the processor's outputs to the hooks.
+fn feed_all(
+    processor: &mut Processor,
+    items: Vec<Item>,
+    stats: &mut LiveStats,
+    hooks: &mut dyn LiveHooks,
+) {
+    for item in &items {
+        feed(processor, item);
+    }
+    for out in processor.take_outputs() {
+        if matches!(out, Output::Report(_)) {
+            stats.reports_published += 1;
+        }
+        hooks.output(&out, stats);
     }
 }
 
@@ -221,13 +231,20 @@ pub fn run(
         let mut had_input = false;
         let attached_at = Instant::now();
         let mut next_warning = attached_at + stale_after;
+        let mut held: Reorder<Item, 3> = Reorder::default();
         loop {
             let run = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
                 .map_err(|e| IpcError::new("WaitSet", "waiting on the input services", e))?;
             match run {
-                WaitSetRunResult::TerminationRequest => return Ok(LiveExit::Terminate),
-                WaitSetRunResult::Interrupt => return Ok(LiveExit::Interrupt),
+                WaitSetRunResult::TerminationRequest => {
+                    feed_all(processor, held.flush(), &mut stats, hooks);
+                    return Ok(LiveExit::Terminate);
+                }
+                WaitSetRunResult::Interrupt => {
+                    feed_all(processor, held.flush(), &mut stats, hooks);
+                    return Ok(LiveExit::Interrupt);
+                }
                 _ => {}
             }
             // Clear the notifications (level-triggered), then drain the data.
@@ -235,8 +252,8 @@ pub fn run(
                 let _ = l.try_wait(|_| {});
             }
             let before = stats.accel_batches + stats.gnss_fixes + stats.speed_samples;
-            // Feed in time order across the three queues, as a recording would be read.
-            let mut items: Vec<Item> = Vec::new();
+            // Feed in time order across the three queues, as a recording would be read, also
+            // when a sample missed the drain before this one (see crate::reorder).
             while let Ok(Some(s)) = accel.sub.receive() {
                 let b = *s.payload();
                 stats.accel_batches += 1;
@@ -248,27 +265,21 @@ pub fn run(
                     stats.missing_samples += b.first_seq - expected;
                 }
                 *node_slot = Some(b.first_seq + u64::from(b.count));
-                items.push(Item::Accel(Box::new(b)));
+                held.push(0, b.t_ns, Item::Accel(Box::new(b)));
             }
             while let Ok(Some(s)) = gnss.sub.receive() {
                 stats.gnss_fixes += 1;
-                items.push(Item::Gnss(*s.payload()));
+                let f = *s.payload();
+                held.push(1, f.t_ns, Item::Gnss(f));
             }
             while let Ok(Some(s)) = speed.sub.receive() {
                 stats.speed_samples += 1;
-                items.push(Item::Speed(*s.payload()));
+                let v = *s.payload();
+                held.push(2, v.t_ns, Item::Speed(v));
             }
-            items.sort_by_key(Item::t_ns);
-            for item in &items {
-                feed(processor, item);
-            }
-            for out in processor.take_outputs() {
-                if matches!(out, Output::Report(_)) {
-                    stats.reports_published += 1;
-                }
-                hooks.output(&out, &stats);
-            }
+            feed_all(processor, held.ready(), &mut stats, hooks);
             if !hooks.tick(&stats) {
+                feed_all(processor, held.flush(), &mut stats, hooks);
                 return Ok(LiveExit::Stopped);
             }
             if stats.accel_batches + stats.gnss_fixes + stats.speed_samples > before {
@@ -286,6 +297,7 @@ pub fn run(
                 next_warning = Instant::now() + NO_INPUT_REPEAT;
             } else if had_input && last_input.elapsed() > stale_after {
                 stats.input_gaps += 1;
+                feed_all(processor, held.flush(), &mut stats, hooks);
                 processor.interrupt();
                 for out in processor.take_outputs() {
                     hooks.output(&out, &stats);
