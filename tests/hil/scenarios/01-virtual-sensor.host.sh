@@ -17,8 +17,9 @@ assert len(recorded) == 1 and recorded[0]["complete"], f"recorded: {recorded}"
 l, o, r = live[0], offline[0], recorded[0]
 def rel(a, b): return abs(a - b) / abs(b)
 # What each check below proves:
-# - live vs `driveby analyze` of the daemon's own recording (the last check, bit for bit): the
-#   live processor computes exactly what offline analysis computes from the samples it received.
+# - live vs `driveby analyze` of the daemon's own recording (the last check: the same window's
+#   sample count exactly, the values to 1e-12): the live processor computes what offline analysis
+#   computes from the samples it received.
 # - the clock checks: over vcan every time comes from kernel receive timestamps (accelerometer
 #   samples through the node clock model, GNSS fixes as received), offline from the simulator's
 #   exact clock. The sample rate the analysis used (the clock model's) is the simulator's 1 kHz
@@ -64,24 +65,29 @@ print(f"check: live over vcan vs analyze of the simulated crossing (window place
       f"peak_psd {rel(l['peak_psd'], o['peak_psd']):.1%}, band_power {rel(l['band_power'], o['band_power']):.1%}, "
       f"peak_freq {abs(l['peak_freq_hz'] - o['peak_freq_hz']):.3f} Hz (tolerance 25 %, one bin)")
 # The daemon's recording holds exactly what the processor received: the samples as the nodes'
-# counts and the DBC's scale, which the reader turns into the very f64s the live processor got.
-# So the indicators are equal bit for bit (both sides print shortest round-trip floats).
+# counts and the DBC's scale, which the reader turns into the very f64s the live processor got,
+# so the window's sample count is equal exactly. The live processor sees the
+# three services in the order its drains and its reorder stage give them, the offline one in the
+# recording's order; the speed track behind the axle lag and the deck times can then differ in
+# the last bits (seen: one ulp of peak_psd and of the interpolated peak frequency, 3.6e-15
+# relative on expected_fall), so the values are compared to 1e-12 relative: a single different
+# sample would move them by far more.
+assert lr["samples"] == r["samples"], f"samples: live {lr['samples']} vs recording {r['samples']}"
+worst = 0.0
+def close(what, a, b):
+    global worst
+    d = abs(a - b) / max(abs(a), abs(b), 1e-300)
+    worst = max(worst, d)
+    assert d < 1e-12, f"{what}: live {a!r} vs recording {b!r}"
 for key in ("peak_psd", "band_power", "peak_freq_hz"):
-    assert l[key] == r[key], f"{key}: live {l[key]!r} vs recording {r[key]!r}"
-# The damping indicator also uses the speed track and the deck times, whose live and offline
-# arithmetic may differ in the last bits (seen: 3.6e-15 relative on expected_fall), so its
-# numbers are compared to 1e-12 relative and its kind and sample count exactly.
+    close(key, l[key], r[key])
 dl, dr = lr["damping"], r["damping"]
 assert dl.keys() == dr.keys(), f"damping: live {dl} vs recording {dr}"
-worst = 0.0
 for key in dl:
     if isinstance(dl[key], float) or isinstance(dr[key], float):
-        d = abs(dl[key] - dr[key]) / max(abs(dl[key]), abs(dr[key]), 1e-300)
-        worst = max(worst, d)
-        assert d < 1e-12, f"damping.{key}: live {dl[key]!r} vs recording {dr[key]!r}"
+        close(f"damping.{key}", dl[key], dr[key])
     else:
         assert dl[key] == dr[key], f"damping.{key}: live {dl[key]!r} vs recording {dr[key]!r}"
-print("check: live report equals analyze of the daemon's own recording bit for bit "
-      f"(peak_psd, band_power, peak_freq_hz), and its damping indicator to {worst:.1e} relative "
-      "(tolerance 1e-12)")
+print("check: live report equals analyze of the daemon's own recording: the window's samples exactly, "
+      f"peak_psd, band_power, peak_freq_hz and the damping indicator to {worst:.1e} relative (tolerance 1e-12)")
 PY
