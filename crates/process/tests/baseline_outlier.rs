@@ -9,11 +9,12 @@
 //! with the test's own generator: the screen is about the baseline's statistics, not the
 //! simulator.
 
+mod support;
+
 use driveby_process::baseline::{Baselines, change_alarm};
-use driveby_process::damping::{DampingIndicator, IndicatorKind};
-use driveby_process::detector::Outcome;
-use driveby_process::report::{CrossingReport, Quality};
+use driveby_process::report::CrossingReport;
 use driveby_wire::config::{BaselineConfig, VehicleConfig};
+use support::clean_report::clean_report;
 
 /// xorshift64* and Box-Muller normals.
 struct Draws(u64);
@@ -47,42 +48,7 @@ fn crossing(r: &mut Draws, rise: f64) -> (f64, f64, f64) {
 }
 
 fn report(i: usize, (value, speed_mps, fall): (f64, f64, f64)) -> CrossingReport {
-    CrossingReport {
-        schema_version: driveby_process::report::SCHEMA_VERSION,
-        bridge_id: "demo-15m".into(),
-        complete: true,
-        outcome: Outcome::Complete,
-        direction: 1,
-        t_enter_ns: i as u64 * 60_000_000_000,
-        t_exit_ns: i as u64 * 60_000_000_000 + 1_000_000_000,
-        t_front_exit_ns: None,
-        t_rear_enter_ns: None,
-        window_start_ns: None,
-        window_end_ns: None,
-        samples: 1000,
-        fs_hz: 1000.0,
-        speed_mps,
-        speed_min_mps: speed_mps,
-        speed_max_mps: speed_mps,
-        lag_s: None,
-        peak_freq_hz: None,
-        peak_psd: None,
-        band_power: None,
-        indicators: None,
-        damping: Some(DampingIndicator {
-            kind: IndicatorKind::ExcitationNorm,
-            value,
-            peak_psd: value.exp(),
-            predicted_peak_psd: Some(1.0),
-            samples: 750,
-            expected_fall: fall,
-        }),
-        quality: Quality::default(),
-        truth: None,
-        change: None,
-        error: None,
-        psd: None,
-    }
+    clean_report(i, value, speed_mps, fall)
 }
 
 /// A baseline learned from `crossings` in order: its (values, speeds, falls) and exclusions.

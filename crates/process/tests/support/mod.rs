@@ -3,4 +3,6 @@
 
 #![allow(unused_imports)]
 
+pub mod clean_report;
+
 pub use driveby_testkit::*;
