@@ -81,6 +81,10 @@ replicas = 3
 [auth]
 user = "ingest"
 password_file = "$dir/ingest.password"
+# A try-out fleet whose crossings all arrive within seconds: each bridge is evaluated on every
+# change. A real fleet keeps the default, once a day, which the alarm's 5 % a year assumes.
+[statistic]
+evaluate_every_s = 0
 CONF
 "$bin" fleet ingest --config "$dir/fleet.toml" --log-format json > "$dir/ingest.log" 2>&1 &
 pids+=($!)

@@ -276,9 +276,14 @@ struct StatFile {
     baseline: Option<usize>,
     sliding: Option<usize>,
     draws: Option<usize>,
+    stop_after: Option<usize>,
     warning_rate: Option<f64>,
     alarm_rate: Option<f64>,
+    evaluate_every_s: Option<f64>,
 }
+
+/// The longest `statistic.evaluate_every_s` accepted: 30 days.
+const MAX_EVALUATE_EVERY_S: f64 = 30.0 * 86_400.0;
 
 fn stat_config(origin: &str, f: &StatFile) -> Result<StatConfig> {
     let d = StatConfig::default();
@@ -286,9 +291,25 @@ fn stat_config(origin: &str, f: &StatFile) -> Result<StatConfig> {
         baseline: f.baseline.unwrap_or(d.baseline),
         sliding: f.sliding.unwrap_or(d.sliding),
         draws: f.draws.unwrap_or(d.draws),
+        stop_after: f.stop_after.unwrap_or(d.stop_after),
         warning_rate: f.warning_rate.unwrap_or(d.warning_rate),
         alarm_rate: f.alarm_rate.unwrap_or(d.alarm_rate),
         ..d
+    };
+    let c = match f.evaluate_every_s {
+        None => c,
+        Some(v) if (0.0..=MAX_EVALUATE_EVERY_S).contains(&v) => StatConfig {
+            evaluate_every: secs(v),
+            ..c
+        },
+        Some(v) => {
+            return Err(FleetError::invalid(
+                origin,
+                "statistic.evaluate_every_s",
+                v,
+                "0 (every change) to 2592000 (30 days)",
+            ));
+        }
     };
     if !(10..=1000).contains(&c.baseline) {
         return Err(FleetError::invalid(
@@ -312,6 +333,14 @@ fn stat_config(origin: &str, f: &StatFile) -> Result<StatConfig> {
             "statistic.draws",
             c.draws,
             "99 to 1000000",
+        ));
+    }
+    if c.stop_after > c.draws {
+        return Err(FleetError::invalid(
+            origin,
+            "statistic.stop_after",
+            c.stop_after,
+            "0 (draw every split) to statistic.draws",
         ));
     }
     for (key, v) in [

@@ -1,10 +1,12 @@
 //! The bridges' evaluations in PostgreSQL (migration 0002). A stored report queues its bridge
-//! (in the ingest transaction); [`drain`] evaluates queued bridges, each in one transaction
-//! under the bridge's advisory lock: dequeue, refresh each trailer's statistic on the bridge
+//! (in the ingest transaction); [`drain`] evaluates queued bridges that are due (evaluated
+//! last at least `evaluate_every` ago, migration 0015), each in one transaction under the
+//! bridge's advisory lock: dequeue, refresh each trailer's statistic on the bridge
 //! (crate::statistic), update those trailers' flags, combine the unflagged trailers' p-values,
-//! append the evaluation when anything changed, open or close the bridge's alarm. A worker
-//! killed before its commit leaves the bridge queued and its work undone, so any worker's next
-//! drain does it: every evaluation, alarm and flag is written once.
+//! append the evaluation when anything changed, open or close the bridge's alarm, record when
+//! it was evaluated. A worker killed before its commit leaves the bridge queued and its work
+//! undone, so any worker's next drain does it: every evaluation, alarm and flag is written
+//! once.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -42,16 +44,21 @@ fn lock_key(kind: &str, fleet: &str, id: &str) -> i64 {
     h as i64
 }
 
-/// Evaluates queued bridges until the queue is empty or only holds bridges another worker is
-/// evaluating right now (those stay queued for the next drain); returns the evaluations done.
+/// Evaluates queued bridges until the queue holds none that is due, or only bridges another
+/// worker is evaluating right now (those stay queued for the next drain); returns the
+/// evaluations done. A bridge evaluated less than `evaluate_every` ago stays queued.
 pub async fn drain(pg: &mut Client, cfg: &StatConfig) -> Result<Vec<Evaluation>> {
     let mut done = Vec::new();
     let mut busy = BTreeSet::new();
     loop {
         let rows = pg
             .query(
-                "SELECT fleet, bridge_id FROM evaluation_queue ORDER BY queued_at LIMIT 64",
-                &[],
+                "SELECT q.fleet, q.bridge_id FROM evaluation_queue q
+                 LEFT JOIN bridge_schedule s USING (fleet, bridge_id)
+                 WHERE s.last_evaluated_at IS NULL
+                    OR s.last_evaluated_at <= now() - make_interval(secs => $1)
+                 ORDER BY q.queued_at LIMIT 64",
+                &[&cfg.evaluate_every.as_secs_f64()],
             )
             .await
             .map_err(FleetError::pg("reading the evaluation queue"))?;
@@ -74,7 +81,8 @@ pub async fn drain(pg: &mut Client, cfg: &StatConfig) -> Result<Vec<Evaluation>>
     }
 }
 
-/// Evaluates one bridge if it is queued and no other worker holds it (`None` otherwise).
+/// Evaluates one bridge if it is queued, due, and no other worker holds it (`None`
+/// otherwise).
 pub async fn evaluate_bridge(
     pg: &mut Client,
     fleet: &str,
@@ -83,19 +91,35 @@ pub async fn evaluate_bridge(
 ) -> Result<Option<Evaluation>> {
     let what = format!("evaluating bridge {fleet}/{bridge}");
     let tx = pg.transaction().await.map_err(FleetError::pg(&what))?;
-    // Dequeued only under the bridge's lock, in one round trip: nothing dequeued means
-    // another worker holds the bridge, or evaluated it since it was listed.
+    // Dequeued only under the bridge's lock and when due, in one round trip: nothing
+    // dequeued means another worker holds the bridge, or evaluated it since it was listed.
     let dequeued = tx
         .execute(
             "DELETE FROM evaluation_queue
-             WHERE fleet = $1 AND bridge_id = $2 AND pg_try_advisory_xact_lock($3)",
-            &[&fleet, &bridge, &lock_key("bridge", fleet, bridge)],
+             WHERE fleet = $1 AND bridge_id = $2 AND pg_try_advisory_xact_lock($3)
+               AND NOT EXISTS (SELECT 1 FROM bridge_schedule
+                    WHERE fleet = $1 AND bridge_id = $2
+                      AND last_evaluated_at > now() - make_interval(secs => $4))",
+            &[
+                &fleet,
+                &bridge,
+                &lock_key("bridge", fleet, bridge),
+                &cfg.evaluate_every.as_secs_f64(),
+            ],
         )
         .await
         .map_err(FleetError::pg(&what))?;
     if dequeued == 0 {
         return Ok(None);
     }
+    tx.execute(
+        "INSERT INTO bridge_schedule (fleet, bridge_id, last_evaluated_at)
+         VALUES ($1, $2, now())
+         ON CONFLICT (fleet, bridge_id) DO UPDATE SET last_evaluated_at = now()",
+        &[&fleet, &bridge],
+    )
+    .await
+    .map_err(FleetError::pg(&what))?;
     let trailers = refresh_trailer_stats(&tx, fleet, bridge, cfg)
         .await
         .map_err(FleetError::pg(&what))?;

@@ -53,6 +53,11 @@ pub const MIGRATIONS: &[Migration] = &[
         name: "0014_trailer_counts",
         sql: include_str!("../migrations/0014_trailer_counts.sql"),
     },
+    Migration {
+        version: 15,
+        name: "0015_evaluation_schedule",
+        sql: include_str!("../migrations/0015_evaluation_schedule.sql"),
+    },
 ];
 
 /// Key of the advisory lock held while migrating.

@@ -23,13 +23,17 @@
 //! p-values are super-uniform) with no change for any K, since different trailers' crossings
 //! are independent. Fisher's `-2 sum ln p_i` is as well calibrated but is carried by the single
 //! smallest p-value, which is what a faulty trailer produces; a Sidak-corrected minimum uses only
-//! one trailer and loses power as K grows. The alarm threshold is `Phi^-1(1 - alarm_rate)`.
+//! one trailer and loses power as K grows. The alarm threshold is `Phi^-1(1 - alarm_rate)`, and
+//! a bridge is evaluated at most once per `evaluate_every` (a day by default), so that the
+//! false-alarm rate per evaluation bounds a yearly one.
 //!
 //! **Trailer problems.** A trailer whose statistic moves (two-sided p below `move_p`) alone
 //! (while at most `flag_fleet_share` of the other trailers' on that bridge move) on at least
 //! `flag_share` of its compared bridges is flagged, and left out of every bridge's Z while
 //! flagged. A sensor's gain or a payload moves a trailer on every bridge; a bridge's change
 //! moves every trailer on one bridge.
+
+use std::time::Duration;
 
 use driveby_dsp::normalise::{
     gross_outliers, partition, sensitivity_weighted_change, split_null_by,
@@ -58,9 +62,14 @@ pub struct StatConfig {
     pub stop_after: usize,
     /// False alarms per evaluation of a bridge, state 'warning'.
     pub warning_rate: f64,
-    /// False alarms per evaluation of a bridge, state 'alarm' (5 % a year evaluated daily:
-    /// 0.05 / 365).
+    /// False alarms per evaluation of a bridge, state 'alarm'. A bridge is evaluated at most
+    /// once per `evaluate_every`, so its false alarms in a year are at most
+    /// `alarm_rate * year / evaluate_every` (the union bound over its evaluations): with the
+    /// defaults, 0.05 / 365 once a day, 5 % a year.
     pub alarm_rate: f64,
+    /// A bridge is evaluated at most this often (wall clock of the database), however many
+    /// stored crossings queue it meanwhile; zero evaluates it on every change.
+    pub evaluate_every: Duration,
     /// A trailer's statistic "moved" on a bridge when its two-sided p-value is below this.
     pub move_p: f64,
     /// A trailer is judged only with this many compared bridges.
@@ -80,12 +89,21 @@ impl Default for StatConfig {
             stop_after: 20,
             warning_rate: 0.05,
             alarm_rate: 0.05 / 365.0,
+            evaluate_every: Duration::from_secs(86_400),
             move_p: 0.01,
             flag_min_bridges: 3,
             flag_share: 0.5,
             flag_fleet_share: 0.2,
         }
     }
+}
+
+/// The most false alarms a bridge can raise in a year with no change: the union bound over
+/// the evaluations a year holds at `evaluate_every` (None when every change is evaluated, which
+/// bounds nothing).
+pub fn yearly_alarm_bound(cfg: &StatConfig) -> Option<f64> {
+    let every = cfg.evaluate_every.as_secs_f64();
+    (every > 0.0).then(|| (cfg.alarm_rate * 365.0 * 86_400.0 / every).min(1.0))
 }
 
 /// One crossing usable for the statistic.

@@ -31,6 +31,8 @@ fn cfg() -> StatConfig {
         alarm_rate: 0.001,
         // and "moved" at two-sided 5 % (one-sided p of 0.01 or 0.02 out of 100).
         move_p: 0.05,
+        // Every change evaluated: the drains below stand for days.
+        evaluate_every: std::time::Duration::ZERO,
         ..StatConfig::default()
     }
 }

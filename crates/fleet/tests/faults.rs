@@ -50,6 +50,8 @@ fn fleet_config(servers: Vec<String>, postgres: &str) -> FleetConfig {
     let mut cfg =
         FleetConfig::new(servers, User::ingest().credentials(), postgres).expect("fleet config");
     cfg.batch = 10;
+    // Every change evaluated, so that the queue empties once every report is evaluated.
+    cfg.statistic.evaluate_every = Duration::ZERO;
     cfg
 }
 

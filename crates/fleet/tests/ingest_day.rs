@@ -1,12 +1,17 @@
 //! A day of a 10 000-trailer fleet through the ingest workers: 200 000 real crossing reports
 //! (20 per trailer over 500 bridges) published to the real 3-node JetStream cluster first, then
 //! taken by one worker and, on a second durable consumer of the same stream and a database of
-//! its own, by two; each run timed from the workers' start until every report is stored and
-//! every bridge's latest evaluation counts all its crossings. It also measures what sizing
-//! needs: bytes per report in the stream and per row in PostgreSQL. A measurement, not a
-//! pass/fail check of speed (it does check that every report is stored once and evaluated):
+//! its own, by two; each run timed from the workers' start until every report is stored, and
+//! then until every bridge's latest evaluation counts all its crossings. The workers evaluate
+//! at the deployed cadence, each bridge at most once a day: the bridges' first crossings are
+//! evaluated while the day is stored, and the day's evaluation of every bridge on all its
+//! crossings is started once it is stored (each bridge's last evaluation moved back a day, as
+//! the next day would find it). It also measures what sizing needs: bytes per report in the
+//! stream and per row in PostgreSQL. A measurement, not a pass/fail check of speed (it does
+//! check that every report is stored once and evaluated):
 //! `cargo test -p driveby-fleet --release --test ingest_day -- --ignored --nocapture`
-//! (`DRIVEBY_DAY_REPORTS=N` for a smaller day).
+//! (`DRIVEBY_DAY_REPORTS=N` for a smaller day; `DRIVEBY_DAY_EVALUATE_EVERY_S=0` evaluates
+//! every bridge on every change instead, as the workers did before migration 0015).
 
 mod common;
 
@@ -53,7 +58,7 @@ fn load_average() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// Rows stored, and the crossings the bridges' latest evaluations count, with nothing queued.
+/// Rows stored, the crossings the bridges' latest evaluations count, and the bridges queued.
 async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
     let row = pg
         .query_one(
@@ -141,6 +146,12 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
         {
             cfg.batch = b;
         }
+        if let Some(s) = std::env::var("DRIVEBY_DAY_EVALUATE_EVERY_S")
+            .ok()
+            .and_then(|v| v.parse().ok())
+        {
+            cfg.statistic.evaluate_every = Duration::from_secs_f64(s);
+        }
         let pg_db = driveby_fleet::pg::connect(&cfg.postgres).await.expect("pg");
         let (stop_tx, stop_rx) = watch::channel(false);
         let stats: Vec<Arc<IngestStats>> = (0..workers)
@@ -166,7 +177,20 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
             if rows == reports as i64 && stored_at.is_none() {
                 stored_at = Some(t.elapsed().as_secs_f64());
             }
-            if rows == reports as i64 && evaluated == reports as i64 && queued == 0 {
+            if stored_at.is_some() && evaluated < reports as i64 {
+                // The next day: every bridge is due again (again on each poll, for a bridge
+                // whose evaluation was under way, on fewer crossings, as the day was stored).
+                pg_db
+                    .execute(
+                        "UPDATE bridge_schedule SET last_evaluated_at = '-infinity'",
+                        &[],
+                    )
+                    .await
+                    .expect("the next day");
+            }
+            // Every bridge's latest evaluation counts all its crossings (a bridge a trailer's
+            // flag queued again may stay queued until it is due).
+            if stored_at.is_some() && evaluated == reports as i64 {
                 break;
             }
             assert!(
@@ -184,10 +208,12 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
             .collect();
         let stored: Vec<u64> = per.iter().map(|p| p.0).collect();
         println!(
-            "{workers} worker(s), batch {}: {reports} reports stored after {:.1} s and evaluated \
-             after {s:.1} s: {:.0} reports/s; stored per worker {stored:?} ({:?} %); load \
-             average {load_before} at the start, {load_after} at the end",
+            "{workers} worker(s), batch {}, each bridge evaluated at most every {:?}: {reports} \
+             reports stored after {:.1} s and evaluated after {s:.1} s: {:.0} reports/s; stored \
+             per worker {stored:?} ({:?} %); load average {load_before} at the start, \
+             {load_after} at the end",
             cfg.batch,
+            cfg.statistic.evaluate_every,
             stored_at.unwrap_or(s),
             reports as f64 / s,
             stored

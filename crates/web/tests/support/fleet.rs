@@ -38,6 +38,8 @@ pub fn statistic() -> StatConfig {
         sliding: 4,
         draws: 999,
         alarm_rate: 0.001,
+        // Every change evaluated: the harness sends a day in well under a second.
+        evaluate_every: std::time::Duration::ZERO,
         ..StatConfig::default()
     }
 }
