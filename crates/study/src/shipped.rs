@@ -119,14 +119,14 @@ pub fn vehicle_config(v: &VehicleModel) -> Result<VehicleConfig> {
     })
 }
 
-/// The stream time of crossing sample `k`, ns.
-fn t_ns(c: &Crossing, k: usize) -> u64 {
-    T0_NS + (c.t_s[k] * 1e9).round() as u64
+/// The stream time of crossing sample `k`, ns, for a record starting at `t0_ns`.
+fn t_ns(c: &Crossing, t0_ns: u64, k: usize) -> u64 {
+    t0_ns + (c.t_s[k] * 1e9).round() as u64
 }
 
 /// When the axle `offset_m` behind the first reaches deck position `x_m`, ns (linear between
-/// the samples either side).
-fn time_at(c: &Crossing, offset_m: f64, x_m: f64) -> Result<u64> {
+/// the samples either side), for a record starting at `t0_ns`.
+fn time_at(c: &Crossing, t0_ns: u64, offset_m: f64, x_m: f64) -> Result<u64> {
     let k = c
         .x_front_m
         .iter()
@@ -138,7 +138,7 @@ fn time_at(c: &Crossing, offset_m: f64, x_m: f64) -> Result<u64> {
     let (x0, x1) = (c.x_front_m[k - 1] - offset_m, c.x_front_m[k] - offset_m);
     let (t0, t1) = (c.t_s[k - 1], c.t_s[k]);
     let t_s = t0 + (x_m - x0) / (x1 - x0) * (t1 - t0);
-    Ok(T0_NS + (t_s * 1e9).round() as u64)
+    Ok(t0_ns + (t_s * 1e9).round() as u64)
 }
 
 /// The detector's event for a complete crossing, timed from the simulation's truth, with the
@@ -150,6 +150,7 @@ fn event(
     design: &ShippedDesign,
     sensors: [usize; 2],
     gnss_error_m: f64,
+    t0_ns: u64,
 ) -> Result<CrossingEvent> {
     let span = c.span_m;
     let offset = |i: usize| {
@@ -160,14 +161,14 @@ fn event(
     };
     let (front_m, rear_m) = (offset(sensors[0])?, offset(sensors[1])?);
     let (start, end) = (-gnss_error_m, span - gnss_error_m);
-    let rear_exit = time_at(c, rear_m, end)?;
+    let rear_exit = time_at(c, t0_ns, rear_m, end)?;
     Ok(CrossingEvent {
         bridge_id: design.bridge.id.clone(),
         direction: 1,
         outcome: Outcome::Complete,
-        t_front_enter_ns: time_at(c, front_m, start)?,
-        t_front_exit_ns: Some(time_at(c, front_m, end)?),
-        t_rear_enter_ns: Some(time_at(c, rear_m, start)?),
+        t_front_enter_ns: time_at(c, t0_ns, front_m, start)?,
+        t_front_exit_ns: Some(time_at(c, t0_ns, front_m, end)?),
+        t_rear_enter_ns: Some(time_at(c, t0_ns, rear_m, start)?),
         t_rear_exit_ns: Some(rear_exit),
         t_end_ns: rear_exit,
         gnss: GnssStats::default(),
@@ -195,6 +196,19 @@ pub fn analyze_axles_placed(
     design: &ShippedDesign,
     gnss_error_m: f64,
 ) -> Result<CrossingReport> {
+    analyze_axles_at(c, front_mps2, rear_mps2, design, gnss_error_m, T0_NS)
+}
+
+/// As [`analyze_axles_placed`], with the record's first sample at stream time `t0_ns` (a
+/// fleet's crossings at their own times of day).
+pub fn analyze_axles_at(
+    c: &Crossing,
+    front_mps2: &[f64],
+    rear_mps2: &[f64],
+    design: &ShippedDesign,
+    gnss_error_m: f64,
+    t0_ns: u64,
+) -> Result<CrossingReport> {
     let n = c.len();
     if front_mps2.len() != n || rear_mps2.len() != n {
         bail!(
@@ -204,7 +218,7 @@ pub fn analyze_axles_placed(
         );
     }
     let sensors = design.sensor_indices()?;
-    let ev = event(c, design, sensors, gnss_error_m)?;
+    let ev = event(c, design, sensors, gnss_error_m, t0_ns)?;
     let fs_hz = c.fs_hz();
     let keep_s = c.t_s.last().copied().unwrap_or(0.0) + 1.0;
     let mut front = AxleBuffer::new(keep_s);
@@ -212,11 +226,11 @@ pub fn analyze_axles_placed(
     let mut speed = SpeedTrack::new(keep_s);
     for k in (0..n).step_by(BATCH_SAMPLES) {
         let end = (k + BATCH_SAMPLES).min(n);
-        front.push(t_ns(c, k), fs_hz, &front_mps2[k..end]);
-        rear.push(t_ns(c, k), fs_hz, &rear_mps2[k..end]);
+        front.push(t_ns(c, t0_ns, k), fs_hz, &front_mps2[k..end]);
+        rear.push(t_ns(c, t0_ns, k), fs_hz, &rear_mps2[k..end]);
     }
     for k in (SPEED_EVERY / 2..n).step_by(SPEED_EVERY) {
-        speed.push(t_ns(c, k), c.speed_mps[k]);
+        speed.push(t_ns(c, t0_ns, k), c.speed_mps[k]);
     }
     let (w0, w1) = window_ns(&ev, &design.analysis);
     let front = front.extract(w0, w1);
@@ -247,6 +261,16 @@ pub fn analyze_placed(
     design: &ShippedDesign,
     gnss_error_m: f64,
 ) -> Result<CrossingReport> {
+    analyze_at(c, design, gnss_error_m, T0_NS)
+}
+
+/// As [`analyze_placed`], with the record's first sample at stream time `t0_ns`.
+pub fn analyze_at(
+    c: &Crossing,
+    design: &ShippedDesign,
+    gnss_error_m: f64,
+    t0_ns: u64,
+) -> Result<CrossingReport> {
     let [f, r] = design.sensor_indices()?;
     let (front, rear) = match (c.axles.get(f), c.axles.get(r)) {
         (Some(f), Some(r)) => (&f.accel_mps2, &r.accel_mps2),
@@ -256,5 +280,5 @@ pub fn analyze_placed(
             r + 1
         ),
     };
-    analyze_axles_placed(c, front, rear, design, gnss_error_m)
+    analyze_axles_at(c, front, rear, design, gnss_error_m, t0_ns)
 }
