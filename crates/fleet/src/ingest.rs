@@ -407,9 +407,12 @@ async fn run_evaluator(
 /// A fetched message: its stream sequence and what it decoded to.
 type Fetched = (jetstream::Message, i64, Parsed);
 
-/// Fetches and decodes up to `max` messages with a waiting pull (not `fetch`, which returns at
-/// once when nothing is there and would spin an idle worker): what came within half a second.
-/// A failed pull is counted, waited out with a doubling `delay`, and returns nothing.
+/// Fetches and decodes up to `max` messages: a waiting pull for the first (an idle worker
+/// waits there, half a second at a time; `fetch` alone returns at once when nothing is there
+/// and would spin), then, without waiting, whatever else is there. A trickle of reports is
+/// therefore stored as it comes, not after a half-second pull has run out, and a backlog
+/// still comes `max` at a time. A failed pull is counted, waited out with a doubling `delay`,
+/// and returns what came before it.
 async fn fetch_batch(
     consumer: &PullConsumer,
     max: usize,
@@ -417,23 +420,43 @@ async fn fetch_batch(
     delay: &mut Duration,
 ) -> Vec<Fetched> {
     let started = Instant::now();
-    let pulled = consumer
+    let mut batch = Vec::new();
+    let first = consumer
         .batch()
-        .max_messages(max)
+        .max_messages(1)
         .expires(Duration::from_millis(500))
         .messages()
         .await;
+    let mut ok = take_pull(first, &mut batch, stats).await;
+    if ok && !batch.is_empty() && max > 1 {
+        let rest = consumer.fetch().max_messages(max - 1).messages().await;
+        ok = take_pull(rest, &mut batch, stats).await;
+    }
+    if ok {
+        *delay = Duration::from_millis(100);
+    } else {
+        tokio::time::sleep(*delay).await;
+        *delay = (*delay * 2).min(Duration::from_secs(5));
+    }
+    add_elapsed(&stats.fetch_ns, started);
+    batch
+}
+
+/// Decodes one pull's messages into `batch`; false when the pull failed or broke off
+/// (counted and logged).
+async fn take_pull<E: std::fmt::Display>(
+    pulled: std::result::Result<pull::Batch, E>,
+    batch: &mut Vec<Fetched>,
+    stats: &IngestStats,
+) -> bool {
     let mut messages = match pulled {
         Ok(m) => m,
         Err(e) => {
             stats.errors.fetch_add(1, Ordering::Relaxed);
             tracing::warn!(error = %e, "fetch failed; retrying");
-            tokio::time::sleep(*delay).await;
-            *delay = (*delay * 2).min(Duration::from_secs(5));
-            return Vec::new();
+            return false;
         }
     };
-    let mut batch = Vec::new();
     while let Some(m) = messages.next().await {
         match m {
             Ok(msg) => {
@@ -451,13 +474,11 @@ async fn fetch_batch(
             Err(e) => {
                 stats.errors.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(error = %e, "fetch interrupted");
-                break;
+                return false;
             }
         }
     }
-    *delay = Duration::from_millis(100);
-    add_elapsed(&stats.fetch_ns, started);
-    batch
+    true
 }
 
 /// Hands a batch back for redelivery in a second (to this worker or another).
