@@ -92,7 +92,8 @@ impl FleetPlan {
         }
     }
 
-    fn check(&self) -> Result<()> {
+    /// An error naming what is out of range, if anything is.
+    pub fn validate(&self) -> Result<()> {
         if self.trailers == 0 || self.bridges == 0 || self.days == 0 {
             bail!("a fleet needs at least one trailer, one bridge and one day");
         }
@@ -288,7 +289,7 @@ pub fn simulate_on(plan: &FleetPlan, out: &Path, jobs: usize) -> Result<FleetRun
 /// (`<out>/<trailer>/results.sqlite`), and `<out>/fleet.json` describing what was made. Runs on
 /// the current rayon pool, one trailer per task; progress on stderr.
 pub fn simulate(plan: &FleetPlan, out: &Path) -> Result<FleetRun> {
-    plan.check()?;
+    plan.validate()?;
     let start = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let var = &plan.variation;

@@ -1,7 +1,8 @@
 //! `driveby fleet ingest|status --config fleet.toml`: the back office. `ingest` runs workers on
 //! the stream's shared durable consumer (JetStream to PostgreSQL, exactly once) and evaluates
 //! the bridges their reports touch; `status` lists the bridges with their states, the trailers
-//! and crossings behind them, the latest alarms and the flagged trailers.
+//! and crossings behind them, the latest alarms and the flagged trailers. `simulate` (with the
+//! studies) writes a simulated fleet's trailer results stores for uplinks to send.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -29,6 +30,10 @@ pub enum FleetCommand {
     /// The dashboard: web pages on the fleet's PostgreSQL, behind logins (or, with
     /// --add-user, create an account).
     Web(WebArgs),
+    /// A simulated fleet: each trailer's results store, filled by the processor's analysis of
+    /// simulated crossings (several vehicle types and payloads, damping steps), for uplinks.
+    #[cfg(feature = "studies")]
+    Simulate(crate::cmd::fleet_simulate::SimulateArgs),
 }
 
 #[derive(Args, Debug)]
@@ -96,6 +101,8 @@ pub struct WebArgs {
 
 pub fn run(args: &FleetArgs) -> Result<()> {
     match &args.command {
+        #[cfg(feature = "studies")]
+        FleetCommand::Simulate(a) => crate::cmd::fleet_simulate::run(a),
         FleetCommand::Ingest(a) => {
             a.log.init();
             let cfg = FleetConfig::load(&a.config).map_err(fleet_error)?;

@@ -5,6 +5,8 @@ pub mod analyze;
 pub mod demo;
 #[cfg(feature = "fleet")]
 pub mod fleet;
+#[cfg(all(feature = "fleet", feature = "studies"))]
+pub mod fleet_simulate;
 pub mod input_check;
 pub mod modal;
 pub mod process;

@@ -1,0 +1,139 @@
+//! `driveby fleet simulate` as a user runs it: one results store per trailer with every
+//! simulated crossing in it (read back with the processor's store code), the same stores again
+//! for the same seed, the damaged bridge's truth from its day on, and usage errors for a fleet
+//! that cannot be made.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+use driveby_process::store::Store;
+
+fn driveby(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_driveby"))
+        .args(args)
+        .output()
+        .expect("the driveby binary runs");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp(tag: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("driveby-fleet-sim-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+/// Each trailer's stored reports, JSON by (bridge, entry time).
+fn stores(out: &Path, trailers: &[&str]) -> BTreeMap<(String, String, u64), String> {
+    let mut all = BTreeMap::new();
+    for t in trailers {
+        let store = Store::open(out.join(t).join("results.sqlite")).expect("a results store");
+        for id in 1..=store.count().expect("count") {
+            let r = store.report(id).expect("read").expect("a row");
+            let json = r.to_json().expect("json");
+            all.insert((t.to_string(), r.bridge_id.clone(), r.t_enter_ns), json);
+        }
+    }
+    all
+}
+
+#[test]
+fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
+    let trailers = ["sim-trailer-0000", "sim-trailer-0001", "sim-trailer-0002"];
+    let mut runs = Vec::new();
+    for k in 0..2 {
+        let out = temp(&format!("same{k}"));
+        let o = out.to_str().expect("utf-8 path");
+        let (code, stdout, err) = driveby(&[
+            "fleet",
+            "simulate",
+            "--trailers",
+            "3",
+            "--bridges",
+            "2",
+            "--route",
+            "2",
+            "--days",
+            "3",
+            "--damaged",
+            "1",
+            "--from-day",
+            "1",
+            "--damaged-damping",
+            "4",
+            "--jobs",
+            "2",
+            "--out",
+            o,
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            stdout.starts_with("3 trailers, 2 bridges, 3 days: 18 crossings stored"),
+            "{stdout}"
+        );
+        assert!(stdout.contains("sim-bridge-000  span 15 m"), "{stdout}");
+        assert!(stdout.contains("damping 2 % -> 4 % from day 1"), "{stdout}");
+        assert!(stdout.contains("truck-trailer") && stdout.contains("quarter-pair"));
+        assert!(
+            err.contains("18 crossings"),
+            "progress and timing on stderr: {err}"
+        );
+        let got = stores(&out, &trailers);
+        assert_eq!(got.len(), 18, "3 trailers x 2 bridges x 3 days");
+        let fleet: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("fleet.json")).expect("fleet.json"),
+        )
+        .expect("json");
+        assert_eq!(fleet["stored"], 18);
+        runs.push(got);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert_eq!(runs[0], runs[1], "the same seed stores the same reports");
+
+    // The truth each report carries: the damaged bridge at 4 % from day 1, the other at 2 %.
+    let start_ns = 1_767_225_600_000_000_000_u64;
+    for ((_, bridge, t), json) in &runs[0] {
+        let r: serde_json::Value = serde_json::from_str(json).expect("report");
+        let day = (t - start_ns) / 86_400_000_000_000;
+        assert!(day < 3, "{bridge} at {t}: day {day}");
+        let want = if bridge == "sim-bridge-000" && day >= 1 {
+            0.04
+        } else {
+            0.02
+        };
+        assert_eq!(
+            r["truth"]["damping"].as_f64(),
+            Some(want),
+            "{bridge} day {day}"
+        );
+    }
+}
+
+#[test]
+fn a_fleet_that_cannot_be_made_is_a_usage_error() {
+    let out = temp("bad");
+    let o = out.to_str().expect("utf-8 path");
+    for (args, says) in [
+        (
+            vec!["--trailers", "2", "--bridges", "2", "--route", "3"],
+            "route of 3",
+        ),
+        (vec!["--trailers", "0"], "at least one trailer"),
+        (
+            vec!["--bridges", "2", "--damaged", "3"],
+            "3 damaged bridges of 2",
+        ),
+        (vec!["--spans", "100"], "spans"),
+    ] {
+        let mut all = vec!["fleet", "simulate", "--out", o];
+        all.extend(args);
+        let (code, _, err) = driveby(&all);
+        assert_eq!(code, Some(64), "{all:?}: {err}");
+        assert!(err.contains(says), "{all:?}: {err}");
+    }
+    assert!(!out.exists(), "nothing written for a refused fleet");
+}
