@@ -5,6 +5,7 @@
 //! | [`subjects`] | subject names (`driveby.v1.<fleet>.<trailer>.report`), the stream, message ids |
 //! | [`envelope`] | the published message: a stored report with its identity |
 //! | [`config`] | `uplink.toml` and `fleet.toml`, TLS rules |
+//! | [`hub`] | the roster to the hub's nats-server account: every user's permission lists |
 //! | [`connect`] | one NATS connection: credentials, TLS, endless reconnects |
 //! | [`uplink`] | the trailer's results store to JetStream, store and forward |
 //! | [`ingest`] | durable pull consumer workers: JetStream to PostgreSQL, exactly once |
@@ -24,6 +25,7 @@ pub mod envelope;
 pub mod error;
 #[cfg(feature = "back-office")]
 pub mod evaluate;
+pub mod hub;
 #[cfg(feature = "back-office")]
 pub mod ingest;
 #[cfg(feature = "back-office")]

@@ -74,6 +74,37 @@ pub fn trailer_permissions(fleet: &str, trailer: &str) -> Vec<String> {
     ]
 }
 
+/// What a reader of a trailer's window bucket may publish (the dashboard's MCAP downloads): look
+/// the bucket up, read an object's info and read its chunks through an ordered consumer (create
+/// it, answer its flow control), and nothing that writes, purges or deletes.
+pub fn window_read_permissions(fleet: &str, trailer: &str) -> Vec<String> {
+    let s = format!("OBJ_{}", window_bucket(fleet, trailer));
+    vec![
+        format!("$JS.API.STREAM.INFO.{s}"),
+        format!("$JS.API.DIRECT.GET.{s}.>"),
+        format!("$JS.API.CONSUMER.CREATE.{s}"),
+        format!("$JS.FC.{s}.>"),
+    ]
+}
+
+/// What an ingest worker may publish: make and look up the stream and its durable consumers,
+/// fetch from them and acknowledge. Nothing under `driveby.v1.>`, so a worker's credentials
+/// cannot forge a trailer's report.
+pub fn ingest_permissions() -> Vec<String> {
+    vec![
+        format!("$JS.API.STREAM.INFO.{STREAM}"),
+        format!("$JS.API.STREAM.CREATE.{STREAM}"),
+        format!("$JS.API.CONSUMER.INFO.{STREAM}.*"),
+        format!("$JS.API.CONSUMER.CREATE.{STREAM}.>"),
+        format!("$JS.API.CONSUMER.MSG.NEXT.{STREAM}.*"),
+        format!("$JS.ACK.{STREAM}.>"),
+    ]
+}
+
+/// What every fleet user may subscribe to: the replies to its own requests and JetStream
+/// publishes (the client's default `_INBOX.` prefix).
+pub const REPLY_SUBSCRIBE: &str = "_INBOX.>";
+
 /// `(fleet, trailer)` of a report subject, or `None` for any other subject.
 pub fn parse_report_subject(subject: &str) -> Option<(&str, &str)> {
     parse_trailer_subject(subject, "report")
