@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-pub use nats::{NatsCluster, User, uplink_config};
+pub use nats::{NatsCluster, Role, User, nats_server, roster_toml, uplink_config};
 pub use postgres::{Postgres, with_pg};
 pub use reports::{fill_store, fleet_count, fleet_rows, real_report};
 

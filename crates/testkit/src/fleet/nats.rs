@@ -1,46 +1,80 @@
-//! A 3-node NATS JetStream cluster on loopback for tests, with the users (trailers with their
-//! publish permissions, by password or nkey, and the ingest worker) of the fleet's account.
+//! A 3-node NATS JetStream cluster on loopback for tests. Its fleet account is the one
+//! `driveby fleet hub-config` ships: the test users are written to a roster (passwords as
+//! bcrypt hashes, nkeys as public keys), [`driveby_fleet::hub::Roster`] reads it back and its
+//! account text is included in every node's configuration, so the tests prove the shipped
+//! permission lists, not a copy of them.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use driveby_fleet::config::UplinkConfig;
+use driveby_fleet::hub::Roster;
 
 use super::{FLEET, TempDir, free_port};
 
-/// A NATS user of the test cluster; `publish` limits what it may publish to. With `nkey_seed`
-/// it authenticates by its nkey instead of name and password.
+/// What a test user is on the fleet's account (a roster section).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// `[[trailer]]`: publishes only under its own name.
+    Trailer,
+    /// `[[ingest]]`: the ingest workers' permission list.
+    Ingest,
+    /// `[[dashboard]]`: reads the window buckets.
+    Dashboard,
+    /// `[[admin]]`: the whole account (the tests' stream, bucket and seeding tools).
+    Admin,
+}
+
+/// A NATS user of the test cluster. With `nkey_seed` it authenticates by its nkey instead of
+/// name and password.
 pub struct User {
     pub name: String,
     pub password: String,
-    pub publish: Option<Vec<String>>,
+    pub role: Role,
     pub nkey_seed: Option<String>,
 }
 
+/// bcrypt cost of the test users' hashes: the lowest, so a sign-in costs about a millisecond.
+const TEST_BCRYPT_COST: u32 = 4;
+
 impl User {
-    pub fn trailer(name: &str) -> Self {
+    fn new(name: &str, role: Role) -> Self {
         Self {
             name: name.into(),
             password: format!("pw-{name}"),
-            publish: Some(driveby_fleet::subjects::trailer_permissions(FLEET, name)),
+            role,
             nkey_seed: None,
         }
+    }
+    pub fn trailer(name: &str) -> Self {
+        Self::new(name, Role::Trailer)
     }
     /// A trailer that signs in with a fresh nkey pair.
     pub fn trailer_nkey(name: &str) -> Self {
+        Self::trailer(name).with_nkey()
+    }
+    /// The tests' all-rights user (it makes streams and buckets and seeds objects as well as
+    /// running workers): an `[[admin]]` of the roster. [`User::worker`] is the ingest workers'
+    /// shipped role.
+    pub fn ingest() -> Self {
+        Self::new("ingest", Role::Admin)
+    }
+    /// An ingest worker with exactly the roster's `[[ingest]]` permissions.
+    pub fn worker(name: &str) -> Self {
+        Self::new(name, Role::Ingest)
+    }
+    /// A dashboard user with exactly the roster's `[[dashboard]]` permissions.
+    pub fn dashboard(name: &str) -> Self {
+        Self::new(name, Role::Dashboard)
+    }
+    /// The same user signing in with a fresh nkey pair instead of its password.
+    pub fn with_nkey(self) -> Self {
         let pair = nkeys::KeyPair::new_user();
         Self {
             nkey_seed: Some(pair.seed().expect("a user key has a seed")),
-            ..Self::trailer(name)
-        }
-    }
-    pub fn ingest() -> Self {
-        Self {
-            name: "ingest".into(),
-            password: "pw-ingest".into(),
-            publish: None,
-            nkey_seed: None,
+            ..self
         }
     }
     pub fn credentials(&self) -> driveby_fleet::config::Credentials {
@@ -54,7 +88,39 @@ impl User {
     }
 }
 
-fn nats_server() -> PathBuf {
+/// The roster of `users` in fleet [`FLEET`], as an operator would write it.
+pub fn roster_toml(users: &[User]) -> String {
+    let mut out = format!("fleet = \"{FLEET}\"\n");
+    for u in users {
+        let section = match u.role {
+            Role::Trailer => "trailer",
+            Role::Ingest => "ingest",
+            Role::Dashboard => "dashboard",
+            Role::Admin => "admin",
+        };
+        let _ = write!(out, "\n[[{section}]]\n");
+        if u.role == Role::Trailer {
+            let _ = writeln!(out, "name = \"{}\"", u.name);
+        }
+        match &u.nkey_seed {
+            Some(seed) => {
+                let public = nkeys::KeyPair::from_seed(seed).expect("seed").public_key();
+                let _ = writeln!(out, "nkey = \"{public}\"");
+            }
+            None => {
+                let hash = bcrypt::hash(&u.password, TEST_BCRYPT_COST).expect("bcrypt");
+                if u.role != Role::Trailer {
+                    let _ = writeln!(out, "user = \"{}\"", u.name);
+                }
+                let _ = writeln!(out, "password_hash = \"{hash}\"");
+            }
+        }
+    }
+    out
+}
+
+/// The path of the nats-server binary (Debian's package, else `PATH`).
+pub fn nats_server() -> PathBuf {
     for p in ["/usr/sbin/nats-server", "/usr/bin/nats-server"] {
         if Path::new(p).exists() {
             return p.into();
@@ -81,34 +147,13 @@ impl NatsCluster {
             .map(|p| format!("\"nats-route://127.0.0.1:{p}\""))
             .collect::<Vec<_>>()
             .join(", ");
-        let users_conf = users
-            .iter()
-            .map(|u| {
-                let who = match &u.nkey_seed {
-                    Some(seed) => format!(
-                        "nkey: \"{}\"",
-                        nkeys::KeyPair::from_seed(seed)
-                            .expect("seed")
-                            .public_key()
-                    ),
-                    None => format!("user: \"{}\", password: \"{}\"", u.name, u.password),
-                };
-                match &u.publish {
-                    None => format!("{{ {who} }}"),
-                    Some(p) => {
-                        let p = p
-                            .iter()
-                            .map(|s| format!("\"{s}\""))
-                            .collect::<Vec<_>>()
-                            .join(", ");
-                        format!(
-                            "{{ {who}, permissions: {{ publish: {{ allow: [{p}] }}, subscribe: {{ allow: [\"_INBOX.>\"] }} }} }}"
-                        )
-                    }
-                }
-            })
-            .collect::<Vec<_>>()
-            .join("\n      ");
+        // The account exactly as `driveby fleet hub-config --roster` prints it.
+        let roster = dir.path().join("roster.toml");
+        std::fs::write(&roster, roster_toml(users)).expect("roster");
+        let account = Roster::load(&roster)
+            .expect("the test roster is valid")
+            .account_config();
+        std::fs::write(dir.path().join("account.conf"), account).expect("account config");
         let mut confs = Vec::new();
         for i in 0..3 {
             let store = dir.path().join(format!("js-n{i}"));
@@ -116,7 +161,7 @@ impl NatsCluster {
                 "server_name: n{i}\nlisten: 127.0.0.1:{}\n\
                  jetstream {{ store_dir: \"{}\", max_memory_store: 64MB, max_file_store: 1GB }}\n\
                  cluster {{ name: fleet-test, listen: 127.0.0.1:{}, routes: [{route_list}] }}\n\
-                 accounts {{\n  FLEET {{\n    jetstream: enabled\n    users: [\n      {users_conf}\n    ]\n  }}\n}}\n",
+                 accounts {{\n  include \"account.conf\"\n}}\n",
                 ports[i],
                 store.display(),
                 routes[i]
