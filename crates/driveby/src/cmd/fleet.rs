@@ -2,7 +2,8 @@
 //! the stream's shared durable consumer (JetStream to PostgreSQL, exactly once) and evaluates
 //! the bridges their reports touch; `status` lists the bridges with their states, the trailers
 //! and crossings behind them, the latest alarms and the flagged trailers. `simulate` (with the
-//! studies) writes a simulated fleet's trailer results stores for uplinks to send.
+//! studies) writes a simulated fleet's trailer results stores for uplinks to send. `hub-config
+//! --roster roster.toml` prints the fleet's nats-server account for a real hub.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -30,10 +31,20 @@ pub enum FleetCommand {
     /// The dashboard: web pages on the fleet's PostgreSQL, behind logins (or, with
     /// --add-user, create an account).
     Web(WebArgs),
+    /// The fleet's nats-server account from its roster: every trailer, ingest worker and
+    /// dashboard user with its permission lists, for the hub's `accounts { }` block.
+    HubConfig(HubConfigArgs),
     /// A simulated fleet: each trailer's results store, filled by the processor's analysis of
     /// simulated crossings (several vehicle types and payloads, damping steps), for uplinks.
     #[cfg(feature = "studies")]
     Simulate(crate::cmd::fleet_simulate::SimulateArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct HubConfigArgs {
+    /// roster.toml: the fleet, and each user's nkey public key or bcrypt password hash.
+    #[arg(long)]
+    pub roster: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -116,6 +127,11 @@ pub fn run(args: &FleetArgs) -> Result<()> {
                 rejected = stats.rejected(),
                 "ingest stopped"
             );
+            Ok(())
+        }
+        FleetCommand::HubConfig(a) => {
+            let roster = driveby_fleet::hub::Roster::load(&a.roster).map_err(fleet_error)?;
+            outln!("{}", roster.account_config().trim_end())?;
             Ok(())
         }
         FleetCommand::Status(a) => {
