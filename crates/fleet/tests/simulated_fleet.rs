@@ -9,7 +9,7 @@ mod common;
 
 use std::collections::BTreeSet;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use common::{FLEET, NatsCluster, Postgres, TempDir, User, fleet_rows, uplink_config, wait_for};
 use driveby_fleet::config::FleetConfig;
@@ -177,5 +177,349 @@ async fn a_simulated_fleet_arrives_once_and_only_the_damaged_bridge_alarms() {
         u.await.expect("uplink ends");
     }
     worker.await.expect("worker ends");
+    cluster.kill_all();
+}
+
+fn env_or(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The 1-minute load average (Linux), to say what else ran beside a measurement.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn ns_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
+    sorted.get(i).copied().unwrap_or(f64::NAN)
+}
+
+/// Rows stored, crossings the bridges' latest evaluations count, bridges queued.
+async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
+    pg.query_one(
+        "SELECT (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_summary),
+                (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_states),
+                (SELECT count(*) FROM evaluation_queue)",
+        &[],
+    )
+    .await
+    .map(|r| (r.get(0), r.get(1), r.get(2)))
+    .unwrap_or((0, 0, 0))
+}
+
+/// A large simulated fleet through real uplinks: `DRIVEBY_SIMFLEET_TRAILERS` (500) trailers over
+/// `DRIVEBY_SIMFLEET_BRIDGES` (25) bridges, 4 a day each, for `DRIVEBY_SIMFLEET_DAYS` (5) days,
+/// one bridge damped from day 3. All days but the last are copied into the trailers' live
+/// stores (the processor's store code) and sent by the trailers' own uplinks (store polled every
+/// `DRIVEBY_SIMFLEET_POLL_MS`, 1000) to the 3-node cluster before any worker runs; then one
+/// worker, and two on a second durable consumer and database, take the stream, timed until every
+/// report is stored and every bridge's latest evaluation (each change evaluated) counts all its
+/// crossings. Then, with the two workers and the uplinks running, the last day is written into
+/// the stores one report every `DRIVEBY_SIMFLEET_EVERY_MS` (10) ms across the fleet, each
+/// report's latency measured from its store insert to its row's `received_at`. Bytes per
+/// crossing: the envelope on the wire, the stream per replica, PostgreSQL per row, the trailer's
+/// results store. Raw windows are not covered: the simulated trailers have no recordings.
+/// `cargo test -p driveby-fleet --release --test simulated_fleet -- --ignored --nocapture`
+#[tokio::test]
+#[ignore = "a measurement: run by hand with --release --nocapture"]
+async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
+    let trailers = env_or("DRIVEBY_SIMFLEET_TRAILERS", 500);
+    let bridges = env_or("DRIVEBY_SIMFLEET_BRIDGES", 25);
+    let days = env_or("DRIVEBY_SIMFLEET_DAYS", 5).max(2);
+    let poll_ms = env_or("DRIVEBY_SIMFLEET_POLL_MS", 1000) as u64;
+    let every_ms = env_or("DRIVEBY_SIMFLEET_EVERY_MS", 10) as u64;
+    let dir = TempDir::new("sim-fleet-bench");
+    let mut plan = FleetPlan::new(trailers, bridges, days);
+    plan.route = 4.min(bridges);
+    plan.damaged = 1;
+    plan.from_day = days / 2;
+    let t = Instant::now();
+    let sim = dir.path().join("simulated");
+    let run = simulate_on(&plan, &sim, 0).expect("simulate");
+    println!(
+        "simulated {} crossings of {trailers} trailers in {:.1} s on {} threads ({:.1} ms a crossing a thread); load {}",
+        run.crossings,
+        t.elapsed().as_secs_f64(),
+        run.threads,
+        t.elapsed().as_secs_f64() * 1e3 * run.threads as f64 / run.crossings as f64,
+        load_average()
+    );
+    // Each trailer's reports in time order, split into the backlog and the last day.
+    let last_day_ns = plan.start_ns + (days as u64 - 1) * 86_400_000_000_000;
+    let mut backlog = Vec::new();
+    let mut live = Vec::new();
+    for tr in &run.trailers {
+        let s = Store::open(&tr.store).expect("simulated store");
+        for id in 1..=s.count().expect("count") {
+            let r = s.report(id).expect("read").expect("row");
+            if r.t_enter_ns >= last_day_ns {
+                live.push((tr.id.clone(), r));
+            } else {
+                backlog.push((tr.id.clone(), r));
+            }
+        }
+    }
+    live.sort_by_key(|(_, r)| r.t_enter_ns);
+    let store_of = |t: &str| dir.path().join("live").join(t).join("results.sqlite");
+    for tr in &run.trailers {
+        std::fs::create_dir_all(dir.path().join("live").join(&tr.id)).expect("live dir");
+    }
+    {
+        let mut stores: std::collections::HashMap<String, Store> = run
+            .trailers
+            .iter()
+            .map(|t| (t.id.clone(), Store::open(store_of(&t.id)).expect("store")))
+            .collect();
+        for (t, r) in &backlog {
+            let s = stores.get_mut(t).expect("the trailer's store");
+            assert!(s.insert_if_new(r).expect("insert").is_some());
+        }
+    }
+    let n_backlog = backlog.len() as i64;
+    let store_bytes: u64 = run
+        .trailers
+        .iter()
+        .map(|t| std::fs::metadata(&t.store).map(|m| m.len()).unwrap_or(0))
+        .sum();
+    // The envelopes the uplinks send.
+    let mut wire_bytes = 0usize;
+    for tr in &run.trailers {
+        let rows = driveby_fleet::uplink::source::Source::new(&store_of(&tr.id))
+            .after(0, 1_000_000)
+            .expect("rows");
+        for row in &rows {
+            let env = driveby_fleet::uplink::envelope(FLEET, &tr.id, row).expect("envelope");
+            wire_bytes += serde_json::to_vec(&env).expect("json").len();
+        }
+    }
+
+    let mut users: Vec<User> = run.trailers.iter().map(|t| User::trailer(&t.id)).collect();
+    users.push(User::ingest());
+    let mut cluster = NatsCluster::start("sim-bench", &users);
+    let pg = Postgres::start("sim-bench");
+    let base = FleetConfig::new(cluster.urls(), User::ingest().credentials(), &pg.conn_str())
+        .expect("config");
+    let (client, _) = driveby_fleet::connect::connect(&base.nats, "bench")
+        .await
+        .expect("connect");
+    let js = async_nats::jetstream::new(client);
+    let mut stream = wait_for("the stream", Duration::from_secs(20), || async {
+        driveby_fleet::ingest::ensure_stream(&js, 3).await.ok()
+    })
+    .await;
+    let (up_stop, up_rx) = watch::channel(false);
+    let t = Instant::now();
+    let uplinks: Vec<_> = run
+        .trailers
+        .iter()
+        .map(|tr| {
+            let mut up = uplink_config(&cluster, dir.path(), &tr.id, &store_of(&tr.id));
+            up.poll_interval = Duration::from_millis(poll_ms);
+            let rx = up_rx.clone();
+            tokio::spawn(async move {
+                let u = Uplink::connect(up).await.expect("uplink connects");
+                u.run(rx).await.expect("uplink runs");
+            })
+        })
+        .collect();
+    // Acknowledged by the stream, as each uplink's own state says.
+    let sent = || {
+        run.trailers
+            .iter()
+            .map(|tr| {
+                driveby_fleet::uplink::state::State::open_read_only(
+                    &dir.path().join(format!("{}.uplink.sqlite", tr.id)),
+                )
+                .ok()
+                .flatten()
+                .and_then(|s| s.sent_count().ok())
+                .unwrap_or(0)
+            })
+            .sum::<u64>() as i64
+    };
+    loop {
+        let n = sent();
+        assert!(n <= n_backlog, "{n} sent of {n_backlog}");
+        if n == n_backlog {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(1200), "uplinks too slow");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    let up_s = t.elapsed().as_secs_f64();
+    let info = stream.info().await.expect("stream info");
+    println!(
+        "{trailers} uplinks sent {n_backlog} reports in {up_s:.1} s ({:.0}/s); envelope {:.0} B \
+         per report on the wire; stream {:.0} B per message per replica ({} messages: the \
+         reports and the uplinks' health summaries); trailer results store {:.0} B per \
+         crossing on disk; load {}",
+        n_backlog as f64 / up_s,
+        wire_bytes as f64 / n_backlog as f64,
+        info.state.bytes as f64 / info.state.messages as f64,
+        info.state.messages,
+        store_bytes as f64 / run.crossings as f64,
+        load_average()
+    );
+
+    let admin = driveby_fleet::pg::connect(&pg.conn_str())
+        .await
+        .expect("pg");
+    let mut keep = None;
+    for workers in [1usize, 2] {
+        let db = format!("sim{workers}");
+        admin
+            .batch_execute(&format!("CREATE DATABASE {db}"))
+            .await
+            .expect("create database");
+        let mut cfg = base.clone();
+        cfg.postgres = format!(
+            "{} dbname={db}",
+            pg.conn_str().replace("dbname=postgres", "")
+        );
+        cfg.durable = format!("sim{workers}");
+        cfg.statistic.evaluate_every = Duration::ZERO;
+        let pg_db = driveby_fleet::pg::connect(&cfg.postgres).await.expect("pg");
+        let (stop_tx, stop_rx) = watch::channel(false);
+        let stats: Vec<Arc<IngestStats>> = (0..workers)
+            .map(|_| Arc::new(IngestStats::default()))
+            .collect();
+        let load_before = load_average();
+        let t = Instant::now();
+        let threads: Vec<_> = stats
+            .iter()
+            .map(|st| {
+                let (cfg, stop, st) = (cfg.clone(), stop_rx.clone(), Arc::clone(st));
+                std::thread::spawn(move || {
+                    driveby_fleet::ingest::run_blocking(&cfg, 1, st, stop).expect("worker");
+                })
+            })
+            .collect();
+        let mut stored_at = None;
+        loop {
+            let (rows, evaluated, _) = progress(&pg_db).await;
+            assert!(rows <= n_backlog, "{rows} rows of {n_backlog}");
+            if rows == n_backlog && stored_at.is_none() {
+                stored_at = Some(t.elapsed().as_secs_f64());
+            }
+            if stored_at.is_some() && evaluated == n_backlog {
+                break;
+            }
+            assert!(
+                t.elapsed() < Duration::from_secs(1800),
+                "{workers} workers: too slow"
+            );
+            tokio::time::sleep(Duration::from_millis(250)).await;
+        }
+        let s = t.elapsed().as_secs_f64();
+        let stored: Vec<u64> = stats.iter().map(|s| s.stored()).collect();
+        let stored_s = stored_at.unwrap_or(s);
+        println!(
+            "{workers} worker(s): {n_backlog} reports stored after {stored_s:.1} s ({:.0}/s, \
+             {:.0}/s per worker) and evaluated after {s:.1} s ({:.0}/s); stored per worker \
+             {stored:?}; load {load_before} at the start, {} at the end",
+            n_backlog as f64 / stored_s,
+            n_backlog as f64 / stored_s / workers as f64,
+            n_backlog as f64 / s,
+            load_average()
+        );
+        let sizes = pg_db
+            .query_one(
+                "SELECT pg_total_relation_size('crossings'), pg_database_size(current_database())",
+                &[],
+            )
+            .await
+            .expect("sizes");
+        let (total, dbsize): (i64, i64) = (sizes.get(0), sizes.get(1));
+        println!(
+            "  PostgreSQL: crossings {:.0} B per row with indexes and TOAST, database {:.1} MB",
+            total as f64 / n_backlog as f64,
+            dbsize as f64 / 1e6
+        );
+        let (rows, got) = fleet_rows(&pg_db).await;
+        assert_eq!(rows, n_backlog);
+        assert_eq!(got.len() as i64, n_backlog, "every identity once");
+        if workers == 2 {
+            keep = Some((stop_tx, threads, pg_db));
+        } else {
+            stop_tx.send(true).expect("stop");
+            for h in threads {
+                h.join().expect("worker thread");
+            }
+        }
+    }
+
+    // Latency: the last day written live, the two workers and every uplink running.
+    let (stop_tx, threads, pg_db) = keep.expect("the two-worker run");
+    let mut inserted = std::collections::HashMap::new();
+    {
+        let mut stores: std::collections::HashMap<String, Store> = run
+            .trailers
+            .iter()
+            .map(|t| (t.id.clone(), Store::open(store_of(&t.id)).expect("store")))
+            .collect();
+        let mut tick = tokio::time::interval(Duration::from_millis(every_ms));
+        for (t, r) in &live {
+            tick.tick().await;
+            let s = stores.get_mut(t).expect("the trailer's store");
+            assert!(s.insert_if_new(r).expect("insert").is_some());
+            inserted.insert((t.clone(), r.bridge_id.clone(), r.t_enter_ns), ns_now());
+        }
+    }
+    let total = n_backlog + live.len() as i64;
+    wait_for("the last day stored", Duration::from_secs(600), || async {
+        (progress(&pg_db).await.0 == total).then_some(())
+    })
+    .await;
+    let rows = pg_db
+        .query(
+            "SELECT trailer, bridge_id, t_enter_ns, extract(epoch FROM received_at)::float8
+             FROM crossings",
+            &[],
+        )
+        .await
+        .expect("rows");
+    let mut lat: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| {
+            let key = (
+                r.get::<_, String>(0),
+                r.get::<_, String>(1),
+                r.get::<_, i64>(2) as u64,
+            );
+            inserted.get(&key).map(|&at| r.get::<_, f64>(3) - at)
+        })
+        .collect();
+    assert_eq!(lat.len(), live.len(), "every live report once");
+    lat.sort_by(f64::total_cmp);
+    println!(
+        "latency of {} live reports (one every {every_ms} ms, uplinks polling every {poll_ms} \
+         ms, two workers): p50 {:.0} ms, p99 {:.0} ms, max {:.0} ms; load {}",
+        lat.len(),
+        quantile(&lat, 0.5) * 1e3,
+        quantile(&lat, 0.99) * 1e3,
+        lat.last().copied().unwrap_or(f64::NAN) * 1e3,
+        load_average()
+    );
+    stop_tx.send(true).expect("stop");
+    for h in threads {
+        h.join().expect("worker thread");
+    }
+    let _ = up_stop.send(true);
+    for u in uplinks {
+        u.await.expect("uplink ends");
+    }
     cluster.kill_all();
 }
