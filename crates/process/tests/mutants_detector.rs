@@ -2,8 +2,9 @@
 //! local metres (found by mutation testing of `detector.rs`; each test names the rule it
 //! holds): whether a crossing is in progress and since when, which of two side-by-side decks a
 //! crossing starts on (and a tie), a short stop on the deck, a crawl at exactly the stop speed,
-//! the course ignored at walking pace, and a fix returning behind a fast wheel speed's dead
-//! reckoning.
+//! the course ignored at walking pace, a fix returning behind a fast wheel speed's dead
+//! reckoning, a course across the deck, fixes exactly `REACQUIRE_AFTER_S` apart, a trailer on
+//! the corridor's edge, and a fix falling back by exactly the reverse tolerance.
 
 use driveby_process::detector::{CrossingDetector, CrossingEvent, DetectorOutput, Outcome};
 use driveby_wire::config::bridges::EARTH_RADIUS_M;
@@ -529,4 +530,182 @@ fn a_negative_wheel_speed_is_ignored() {
     let rear_out = s(c[0].t_rear_exit_ns.expect("rear exit"));
     assert!((front_in - 1.005).abs() < 1e-4, "{front_in}");
     assert!((rear_out - 2.705).abs() < 1e-4, "{rear_out}");
+}
+
+#[test]
+fn a_course_across_the_deck_is_neither_way_along_it() {
+    // One fix on the deck whose course is `off_deg` off the deck's (a heading glitch while
+    // driving east at 10 m/s). The tolerance is 45 deg either side of each way along the
+    // deck: a course more than 45 deg off both (across the deck) says nothing of the
+    // direction, so the crossing goes on; one within 45 deg of the reverse turns it round.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    assert_eq!(DetectorConfig::default().heading_tolerance_deg, 45.0);
+    let outcome = |off_deg: f64| {
+        let mut det = detector(std::slice::from_ref(&bridge));
+        let mut out = Vec::new();
+        for k in 0..100 {
+            let front = -20.0 + 0.5 * k as f64;
+            // Step 50: a fix 5 m onto the deck.
+            let heading = if k == 50 { 90.0 + off_deg } else { 90.0 };
+            step(&mut det, k, (front, 0.0), 10.0, heading, &mut out);
+        }
+        det.finish(ns(5.0), &mut out);
+        crossings(&out)
+            .iter()
+            .map(|c| c.outcome)
+            .collect::<Vec<_>>()
+    };
+    for off_deg in [44.0, 46.0, 90.0, -90.0, 134.0, -134.0] {
+        assert_eq!(
+            outcome(off_deg),
+            vec![Outcome::Complete],
+            "{off_deg} deg off"
+        );
+    }
+    for off_deg in [136.0, 180.0, -136.0] {
+        assert_eq!(
+            outcome(off_deg),
+            vec![Outcome::Reversed],
+            "{off_deg} deg off"
+        );
+    }
+}
+
+#[test]
+fn fixes_exactly_reacquire_after_s_apart_are_no_reacquisition() {
+    // A 2 Hz receiver stamps its fixes on whole epochs, exactly 0.5 s (REACQUIRE_AFTER_S)
+    // apart: that is not "more than" it, so its fixes get no reacquire slack. Forward at
+    // 10 m/s to 6 m onto the deck (at 2 s), then rolling back at 0.8 m/s, wheel speed every
+    // 0.1 s between the fixes: the fixes at 2.5 s (5.6 m), 3.0 s (5.2 m) and 3.5 s (4.8 m)
+    // against the furthest progress, 6.32 m (dead-reckoned to 2.4 s), are 0.72 m, 1.12 m and
+    // 1.52 m behind; the last two are beyond the 1 m tolerance, so the crossing is reversed at
+    // 3.5 s. With the 3 m slack of a reacquired fix it would go on to the end.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    let front = |t: f64| {
+        if t < 2.0 {
+            -14.0 + 10.0 * t
+        } else {
+            6.0 - 0.8 * (t - 2.0)
+        }
+    };
+    let speed = |t: f64| if t < 2.0 { 10.0 } else { 0.8 };
+    for k in 0..60 {
+        let t = k as f64 * 0.1;
+        let t_ns = ns(t);
+        if k % 5 != 0 {
+            det.push_speed(t_ns, speed(t), &mut out);
+            continue;
+        }
+        let p = at(front(t), 0.0);
+        let fix = GnssFix {
+            t_ns,
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            speed_mps: speed(t),
+            heading_deg: 90.0,
+            fix: 3,
+            satellites: 12,
+        };
+        det.push_fix(&fix, &mut out);
+    }
+    det.finish(ns(6.0), &mut out);
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Reversed, "{c:#?}");
+    assert_eq!(c[0].t_end_ns, ns(3.5), "{c:#?}");
+}
+
+#[test]
+fn a_trailer_exactly_on_the_corridors_edge_is_on_the_deck() {
+    // Driving east 3 m north of a due-east deck's centreline: every fix is the same distance
+    // left of it (the deck's own projection). With the corridor's half width exactly that
+    // distance ("the largest distance that still counts as on it") the crossing is made; with
+    // a half width a micrometre smaller, the trailer is beside the deck and nothing is made.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let left = bridge.position(at(0.0, 3.0)).left_m;
+    assert!((left - 3.0).abs() < 1e-6, "{left}");
+    let run = |corridor_half_width_m: f64| {
+        let cfg = DetectorConfig {
+            corridor_half_width_m,
+            ..DetectorConfig::default()
+        };
+        let antenna = AntennaOffset {
+            forward_m: 0.0,
+            left_m: 0.0,
+            up_m: 0.0,
+        };
+        let mut det = CrossingDetector::new(std::slice::from_ref(&bridge), SPACING_M, antenna, cfg);
+        let mut out = Vec::new();
+        for k in 0..100 {
+            step(
+                &mut det,
+                k,
+                (-20.0 + 0.5 * k as f64, 3.0),
+                10.0,
+                90.0,
+                &mut out,
+            );
+        }
+        det.finish(ns(5.0), &mut out);
+        crossings(&out)
+            .iter()
+            .map(|c| c.outcome)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(left), vec![Outcome::Complete]);
+    assert_eq!(run(left - 1e-6), vec![]);
+}
+
+#[test]
+fn falling_back_by_exactly_the_reverse_tolerance_is_no_reversal() {
+    // A crossing "is reversed when two fixes in a row fall back by more than
+    // reverse_tolerance_m" (1 m). On the deck, fixes 0.1 s apart keep returning to the same
+    // point 5 m along while the wheel speed sample between them (10 m/s over 0.1 s) carries
+    // the progress exactly 1 m further: each fix is then exactly the tolerance behind the
+    // furthest progress, never more, so after five of them the trailer drives on and the
+    // crossing completes.
+    let bridge = deck("a", (0.0, 0.0), (15.0, 0.0));
+    let mut det = detector(std::slice::from_ref(&bridge));
+    let mut out = Vec::new();
+    let fix_at = |t_ns: u64, east: f64| {
+        let p = at(east, 0.0);
+        GnssFix {
+            t_ns,
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            speed_mps: 10.0,
+            heading_deg: 90.0,
+            fix: 3,
+            satellites: 12,
+        }
+    };
+    // Every 0.1 s (exact in ns): a fix, then a wheel speed sample 0.1 s later, alternately.
+    let mut t_ns = ns(0.0);
+    let mut tick = |det: &mut CrossingDetector, east: Option<f64>, out: &mut Vec<_>| {
+        match east {
+            Some(e) => det.push_fix(&fix_at(t_ns, e), out),
+            None => det.push_speed(t_ns, 10.0, out),
+        }
+        t_ns += 100_000_000;
+    };
+    // Up to 5 m along, a fix every metre (every other tick a speed sample).
+    for m in -6..=5 {
+        tick(&mut det, Some(f64::from(m)), &mut out);
+        tick(&mut det, None, &mut out);
+    }
+    // Five fixes back at 5 m, each after a speed sample that carried the progress to 6 m.
+    for _ in 0..5 {
+        tick(&mut det, Some(5.0), &mut out);
+        tick(&mut det, None, &mut out);
+    }
+    assert!(det.in_crossing(), "{out:#?}");
+    for m in 7..=25 {
+        tick(&mut det, Some(f64::from(m)), &mut out);
+        tick(&mut det, None, &mut out);
+    }
+    let c = crossings(&out);
+    assert_eq!(c.len(), 1, "{c:#?}");
+    assert_eq!(c[0].outcome, Outcome::Complete, "{c:#?}");
 }
