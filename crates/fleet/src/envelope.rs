@@ -35,6 +35,10 @@ pub struct ReportColumns {
     pub outcome: Option<String>,
     pub complete: Option<bool>,
     pub speed_mps: Option<f64>,
+    /// The fleet statistic's reading of it (crate::statistic::usable_report): its indicator
+    /// kind and figures, `None` when it is not usable.
+    #[serde(skip)]
+    pub usable: Option<(String, crate::statistic::Usable)>,
 }
 
 /// Why a message is not a report the back office can store.
@@ -120,6 +124,7 @@ impl ReportEnvelope {
                 outcome: Some(r.outcome.name().to_owned()),
                 complete: Some(r.complete),
                 speed_mps: Some(r.speed_mps),
+                usable: crate::statistic::usable_report(&r),
             },
             Err(_) => ReportColumns::default(),
         }

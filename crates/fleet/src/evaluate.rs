@@ -214,15 +214,17 @@ async fn refresh_trailer_stats<C: GenericClient>(
     if changed.is_empty() {
         return Ok(out);
     }
-    // The changed trailers' crossings in one query, each report cut to the fields
-    // statistic::usable reads (a missing one reads as null, which it refuses alike).
+    // The changed trailers' crossings in one query: the statistic's columns, filled when the
+    // row was stored (migration 0016), or for a row stored before them its report cut to the
+    // fields statistic::usable reads (a missing one reads as null, which it refuses alike).
     let names: Vec<&str> = changed.iter().map(|c| c.0.as_str()).collect();
     let reports = tx
         .query(
-            "SELECT trailer, jsonb_build_object(
+            "SELECT trailer, stat_read, stat_kind, stat_value, speed_mps, stat_expected_fall,
+                CASE WHEN stat_read THEN NULL ELSE jsonb_build_object(
                     'complete', report->'complete', 'speed_mps', report->'speed_mps',
                     'quality', jsonb_build_object('flags', report->'quality'->'flags'),
-                    'damping', report->'damping')::text
+                    'damping', report->'damping')::text END
              FROM crossings
              WHERE fleet = $1 AND bridge_id = $2 AND trailer = ANY($3)
              ORDER BY trailer, t_enter_ns",
@@ -231,9 +233,9 @@ async fn refresh_trailer_stats<C: GenericClient>(
         .await?;
     let mut per: BTreeMap<String, (Option<String>, Vec<Usable>)> = BTreeMap::new();
     for row in &reports {
-        let (trailer, json): (String, String) = (row.get(0), row.get(1));
+        let trailer: String = row.get(0);
         let (kind, usable) = per.entry(trailer).or_default();
-        if let Some((k, u)) = statistic::usable(&json) {
+        if let Some((k, u)) = stored_usable(row) {
             // The trailer's first usable crossing fixes the indicator kind.
             if kind.get_or_insert_with(|| k.clone()) == &k {
                 usable.push(u);
@@ -286,6 +288,21 @@ async fn refresh_trailer_stats<C: GenericClient>(
     )
     .await?;
     Ok(out)
+}
+
+/// A crossing row's usable reading: from its `stat_*` columns when the worker filled them,
+/// else from its report's fields (column 6).
+fn stored_usable(row: &tokio_postgres::Row) -> Option<(String, Usable)> {
+    if row.get::<_, bool>(1) {
+        let kind: String = row.get::<_, Option<String>>(2)?;
+        let u = Usable {
+            value: row.get::<_, Option<f64>>(3)?,
+            speed_mps: row.get::<_, Option<f64>>(4)?,
+            expected_fall: row.get::<_, Option<f64>>(5)?,
+        };
+        return Some((kind, u));
+    }
+    statistic::usable(row.get::<_, Option<&str>>(6)?)
 }
 
 /// The changed trailers' rows of trailer_bridge_stats, one array per column.

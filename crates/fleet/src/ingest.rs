@@ -144,19 +144,20 @@ enum Parsed {
 
 const INSERT_CROSSING: &str = "INSERT INTO crossings
     (fleet, trailer, bridge_id, t_enter_ns, t_exit_ns, outcome, complete, speed_mps, report,
-     source_row, stream_seq)
-    VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9::text::jsonb, $10, $11)
+     source_row, stream_seq, stat_read, stat_kind, stat_value, stat_expected_fall)
+    VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9::text::jsonb, $10, $11, true, $12, $13, $14)
     ON CONFLICT ON CONSTRAINT crossings_identity DO NOTHING";
 
 /// A whole batch of reports in one statement: one array per column, unnested into rows. The
 /// rows it stored are returned by their stream sequence; the others were there already.
 const INSERT_CROSSINGS: &str = "INSERT INTO crossings
     (fleet, trailer, bridge_id, t_enter_ns, t_exit_ns, outcome, complete, speed_mps, report,
-     source_row, stream_seq)
-    SELECT f, t, b, te, tx, o, c, s, r::jsonb, sr, sq
+     source_row, stream_seq, stat_read, stat_kind, stat_value, stat_expected_fall)
+    SELECT f, t, b, te, tx, o, c, s, r::jsonb, sr, sq, true, k, v, e
     FROM unnest($1::text[], $2::text[], $3::text[], $4::int8[], $5::int8[], $6::text[],
-                $7::bool[], $8::float8[], $9::text[], $10::int8[], $11::int8[])
-        AS u(f, t, b, te, tx, o, c, s, r, sr, sq)
+                $7::bool[], $8::float8[], $9::text[], $10::int8[], $11::int8[],
+                $12::text[], $13::float8[], $14::float8[])
+        AS u(f, t, b, te, tx, o, c, s, r, sr, sq, k, v, e)
     ON CONFLICT ON CONSTRAINT crossings_identity DO NOTHING
     RETURNING stream_seq";
 
@@ -172,6 +173,17 @@ pub const EVALUATE_EVERY: Duration = Duration::from_secs(1);
 
 const INSERT_REJECTED: &str = "INSERT INTO rejected_messages (subject, stream_seq, reason, payload)
     VALUES ($1, $2, $3, $4) ON CONFLICT (stream_seq) DO NOTHING";
+
+/// A report's `stat_kind`, `stat_value` and `stat_expected_fall` (migration 0016): all null
+/// when it is not usable.
+fn stat_columns(
+    usable: &Option<(String, crate::statistic::Usable)>,
+) -> (Option<String>, Option<f64>, Option<f64>) {
+    match usable {
+        Some((kind, u)) => (Some(kind.clone()), Some(u.value), Some(u.expected_fall)),
+        None => (None, None, None),
+    }
+}
 
 /// What a committed message did: stored new, found already stored, or rejected.
 #[derive(Clone, Copy)]
@@ -192,6 +204,7 @@ async fn store_one<C: tokio_postgres::GenericClient>(
             let cols = env.columns();
             let t_exit_ns = cols.t_exit_ns.and_then(|v| i64::try_from(v).ok());
             let (outcome, complete, speed_mps) = (cols.outcome, cols.complete, cols.speed_mps);
+            let (kind, value, fall) = stat_columns(&cols.usable);
             let report = env.report.get();
             let n = c
                 .execute(
@@ -208,6 +221,9 @@ async fn store_one<C: tokio_postgres::GenericClient>(
                         &report,
                         &env.source_row,
                         &seq,
+                        &kind,
+                        &value,
+                        &fall,
                     ],
                 )
                 .await?;
@@ -255,6 +271,11 @@ async fn store_batch<C: tokio_postgres::GenericClient>(
         Vec::with_capacity(n),
     );
     let (mut source_row, mut stream_seq) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut stat_kind, mut stat_value, mut stat_fall) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     for (_, seq, parsed) in batch {
         if let Parsed::Report(env) = parsed {
             let cols = env.columns();
@@ -269,6 +290,10 @@ async fn store_batch<C: tokio_postgres::GenericClient>(
             report.push(env.report.get());
             source_row.push(env.source_row);
             stream_seq.push(*seq);
+            let (k, v, e) = stat_columns(&cols.usable);
+            stat_kind.push(k);
+            stat_value.push(v);
+            stat_fall.push(e);
         }
     }
     let mut inserted: HashSet<i64> = HashSet::new();
@@ -288,6 +313,9 @@ async fn store_batch<C: tokio_postgres::GenericClient>(
                     &report,
                     &source_row,
                     &stream_seq,
+                    &stat_kind,
+                    &stat_value,
+                    &stat_fall,
                 ],
             )
             .await?;
@@ -411,8 +439,9 @@ type Fetched = (jetstream::Message, i64, Parsed);
 /// waits there, half a second at a time; `fetch` alone returns at once when nothing is there
 /// and would spin), then, without waiting, whatever else is there. A trickle of reports is
 /// therefore stored as it comes, not after a half-second pull has run out, and a backlog
-/// still comes `max` at a time. A failed pull is counted, waited out with a doubling `delay`,
-/// and returns what came before it.
+/// still comes `max` at a time. A failed pull request is counted, waited out with a doubling
+/// `delay`, and returns what came before it; a pull broken off midway (counted) keeps what
+/// came, as a pull that ran out does.
 async fn fetch_batch(
     consumer: &PullConsumer,
     max: usize,
@@ -442,8 +471,8 @@ async fn fetch_batch(
     batch
 }
 
-/// Decodes one pull's messages into `batch`; false when the pull failed or broke off
-/// (counted and logged).
+/// Decodes one pull's messages into `batch`; false when the pull request failed (counted and
+/// logged). A pull broken off midway is counted and logged and keeps what came.
 async fn take_pull<E: std::fmt::Display>(
     pulled: std::result::Result<pull::Batch, E>,
     batch: &mut Vec<Fetched>,
@@ -474,7 +503,7 @@ async fn take_pull<E: std::fmt::Display>(
             Err(e) => {
                 stats.errors.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(error = %e, "fetch interrupted");
-                return false;
+                break;
             }
         }
     }

@@ -58,6 +58,11 @@ pub const MIGRATIONS: &[Migration] = &[
         name: "0015_evaluation_schedule",
         sql: include_str!("../migrations/0015_evaluation_schedule.sql"),
     },
+    Migration {
+        version: 16,
+        name: "0016_statistic_columns",
+        sql: include_str!("../migrations/0016_statistic_columns.sql"),
+    },
 ];
 
 /// Key of the advisory lock held while migrating.

@@ -40,6 +40,7 @@ use driveby_dsp::normalise::{
 };
 use driveby_dsp::roc::normal_quantile;
 use driveby_dsp::stats::special::normal_sf;
+use driveby_wire::report::CrossingReport;
 
 /// A baseline crossing farther than this from the others, in robust local sigmas, is excluded
 /// (the processor's cut: driveby_process::baseline::OUTLIER_CUT_SIGMAS).
@@ -115,28 +116,55 @@ pub struct Usable {
 }
 
 /// The indicator kind and usable figures of a stored report (JSON), if it is usable: complete,
-/// no quality flag, a finite damping indicator and a positive speed.
+/// no quality flag, a finite damping indicator and a positive speed. Reads only those fields
+/// (the evaluation sends no more for rows stored before migration 0016).
 pub fn usable(report_json: &str) -> Option<(String, Usable)> {
     let r: serde_json::Value = serde_json::from_str(report_json).ok()?;
-    if !r.get("complete")?.as_bool()? {
-        return None;
-    }
-    let flags = r.get("quality")?.get("flags")?.as_array()?;
-    if !flags.is_empty() {
-        return None;
-    }
+    let complete = r.get("complete")?.as_bool()?;
+    let no_flags = r.get("quality")?.get("flags")?.as_array()?.is_empty();
     let d = r.get("damping")?;
-    let kind = d.get("kind")?.as_str()?.to_owned();
-    let u = Usable {
-        value: d.get("value")?.as_f64()?,
-        speed_mps: r.get("speed_mps")?.as_f64()?,
-        expected_fall: d
-            .get("expected_fall")
+    usable_fields(
+        complete,
+        no_flags,
+        d.get("kind")?.as_str()?,
+        d.get("value")?.as_f64()?,
+        d.get("expected_fall")
             .and_then(|v| v.as_f64())
             .unwrap_or(1.0),
+        r.get("speed_mps")?.as_f64()?,
+    )
+}
+
+/// The same for a report already read, as the ingest worker stores it in the crossing's
+/// `stat_*` columns (migration 0016).
+pub fn usable_report(r: &CrossingReport) -> Option<(String, Usable)> {
+    let d = r.damping.as_ref()?;
+    usable_fields(
+        r.complete,
+        r.quality.flags.is_empty(),
+        d.kind.name(),
+        d.value,
+        d.expected_fall,
+        r.speed_mps,
+    )
+}
+
+/// The one rule behind [`usable`] and [`usable_report`].
+fn usable_fields(
+    complete: bool,
+    no_flags: bool,
+    kind: &str,
+    value: f64,
+    expected_fall: f64,
+    speed_mps: f64,
+) -> Option<(String, Usable)> {
+    let u = Usable {
+        value,
+        speed_mps,
+        expected_fall,
     };
     let finite = u.value.is_finite() && u.expected_fall.is_finite() && u.speed_mps.is_finite();
-    (finite && u.speed_mps > 0.0).then_some((kind, u))
+    (complete && no_flags && finite && u.speed_mps > 0.0).then(|| (kind.to_owned(), u))
 }
 
 /// One trailer's standing on one bridge.

@@ -193,6 +193,32 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
     let back: CrossingReport = serde_json::from_str(&text).expect("a crossing report");
     assert_eq!(back, stored);
 
+    // Every row's statistic columns are the statistic's reading of its report (migration 0016).
+    let rows = client
+        .query(
+            "SELECT report::text, stat_read, stat_kind, stat_value, speed_mps,
+                    stat_expected_fall FROM crossings",
+            &[],
+        )
+        .await
+        .expect("statistic columns");
+    let mut usable = 0;
+    for r in &rows {
+        let want = driveby_fleet::statistic::usable(r.get(0));
+        let got = r.get::<_, Option<String>>(2).map(|kind| {
+            let u = driveby_fleet::statistic::Usable {
+                value: r.get::<_, Option<f64>>(3).expect("a usable row's value"),
+                speed_mps: r.get::<_, Option<f64>>(4).expect("a usable row's speed"),
+                expected_fall: r.get::<_, Option<f64>>(5).expect("a usable row's fall"),
+            };
+            (kind, u)
+        });
+        assert!(r.get::<_, bool>(1), "the worker filled the columns");
+        assert_eq!(got, want);
+        usable += usize::from(got.is_some());
+    }
+    assert!(usable > 0, "some of the stored reports are usable");
+
     // The status sums to the table.
     let status = driveby_fleet::status::query(&client, None)
         .await
