@@ -3,7 +3,8 @@
 //! processor's analysis into the trailer's results store (driveby_study::fleet, what `driveby
 //! fleet simulate` runs), then real uplinks, the 3-node NATS JetStream cluster and an ingest
 //! worker into PostgreSQL, where the fleet statistic judges the bridges. Every report arrives
-//! once, the damaged bridge alarms, the others do not.
+//! once, the damaged bridge alarms, the others do not. An ignored bench runs a large fleet the
+//! same way and measures it (BENCHMARKS.md).
 
 mod common;
 
@@ -25,7 +26,7 @@ const LIMIT: Duration = Duration::from_secs(60);
 /// 20 trailers (truck-trailers and quarter-pairs in turn), each crossing 2 of the 5 bridges a
 /// day for 12 days; bridge 0 goes from 2 % to 8 % damping on day 7. So large a step because
 /// the shipped indicator moves little with damping and 12 days give each trailer few crossings
-/// to average: at 2 % -> 3 % this fleet does not alarm (final Z below the threshold of 3.72),
+/// to average: at 2 % -> 3 % this fleet does not alarm (final Z 3.2, a warning; the alarm is at 3.72),
 /// at 2 % -> 5 % and 8 % its final Z was 4.5 and 4.4.
 fn plan() -> FleetPlan {
     let mut p = FleetPlan::new(20, 5, 12);
@@ -221,7 +222,8 @@ async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
 }
 
 /// A large simulated fleet through real uplinks: `DRIVEBY_SIMFLEET_TRAILERS` (500) trailers over
-/// `DRIVEBY_SIMFLEET_BRIDGES` (25) bridges, 4 a day each, for `DRIVEBY_SIMFLEET_DAYS` (5) days,
+/// `DRIVEBY_SIMFLEET_BRIDGES` (25) bridges, `DRIVEBY_SIMFLEET_ROUTE` (4) a day each, for
+/// `DRIVEBY_SIMFLEET_DAYS` (5) days,
 /// one bridge damped from day 3. All days but the last are copied into the trailers' live
 /// stores (the processor's store code) and sent by the trailers' own uplinks (store polled every
 /// `DRIVEBY_SIMFLEET_POLL_MS`, 1000) to the 3-node cluster before any worker runs; then one
@@ -243,7 +245,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
     let every_ms = env_or("DRIVEBY_SIMFLEET_EVERY_MS", 10) as u64;
     let dir = TempDir::new("sim-fleet-bench");
     let mut plan = FleetPlan::new(trailers, bridges, days);
-    plan.route = 4.min(bridges);
+    plan.route = env_or("DRIVEBY_SIMFLEET_ROUTE", 4).min(bridges);
     plan.damaged = 1;
     plan.from_day = days / 2;
     let t = Instant::now();
@@ -424,7 +426,17 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
             tokio::time::sleep(Duration::from_millis(250)).await;
         }
         let s = t.elapsed().as_secs_f64();
+        // A worker counts a batch just after its commit, which the table may show first.
+        wait_for("the workers to count their commits", LIMIT, || async {
+            (stats.iter().map(|s| s.stored()).sum::<u64>() >= n_backlog as u64).then_some(())
+        })
+        .await;
         let stored: Vec<u64> = stats.iter().map(|s| s.stored()).collect();
+        assert_eq!(
+            stored.iter().sum::<u64>(),
+            n_backlog as u64,
+            "stored once each"
+        );
         let stored_s = stored_at.unwrap_or(s);
         println!(
             "{workers} worker(s): {n_backlog} reports stored after {stored_s:.1} s ({:.0}/s, \
