@@ -33,7 +33,7 @@ list) echo "$targets"; exit 0 ;;
 can_decode) seeds=(fuzz/seeds/can_decode) ;;
 dbc_load) seeds=(firmware-config crates/wire/tests/data) ;;
 candump) seeds=(fuzz/seeds/candump crates/acquire/tests/data) ;;
-config) seeds=(firmware-config) ;;
+config) seeds=(firmware-config fuzz/seeds/config) ;;
 crossing_report | statistic_usable) seeds=(fuzz/seeds/crossing_report) ;;
 mcap_read | analyze_feed | recover | mcap_source) seeds=(replay fuzz/seeds/mcap) ;;
 web_cookie) seeds=(fuzz/seeds/web_cookie) ;;

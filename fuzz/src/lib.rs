@@ -180,6 +180,11 @@ pub fn config(data: &[u8]) {
     let _ = TrailerConfig::from_toml_str(text, "fuzz.toml");
     let _ = BridgesConfig::from_toml_str(text, "fuzz.toml");
     let _ = Iceoryx2Config::from_toml_str(text, "fuzz.toml");
+    // The hub's roster (driveby fleet hub-config): one that reads always writes an account.
+    if let Ok(roster) = driveby_fleet::hub::Roster::parse("fuzz.toml", text) {
+        let account = roster.account_config();
+        assert!(account.contains("jetstream"), "{account}");
+    }
 }
 
 /// The sample topics' message decoders (protobuf and JSON). A protobuf message that decodes

@@ -43,7 +43,10 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
             files(&r.join("fuzz/seeds/candump"), &[".log"], &mut out);
             files(&r.join("crates/acquire/tests/data"), &[".log"], &mut out);
         }
-        "config" => files(&r.join("firmware-config"), &[".toml"], &mut out),
+        "config" => {
+            files(&r.join("firmware-config"), &[".toml"], &mut out);
+            files(&r.join("fuzz/seeds/config"), &[".toml"], &mut out);
+        }
         "crossing_report" | "statistic_usable" => {
             files(&r.join("fuzz/seeds/crossing_report"), &[".json"], &mut out)
         }
