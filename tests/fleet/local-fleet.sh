@@ -41,14 +41,21 @@ port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); 
 trailers=(trailer-01 trailer-02 trailer-03)
 fleet=demo-fleet
 
-# NATS: one account; each trailer may publish only under its own subjects.
-users="{ user: ingest, password: ingest-secret }"
-for t in "${trailers[@]}"; do
-    echo "$t-secret" > "$dir/$t.password"
-    users="$users
-      { user: $t, password: $t-secret, permissions: { publish: { allow: [\"driveby.v1.$fleet.$t.>\"] }, subscribe: { allow: [\"_INBOX.>\"] } } }"
-done
+# NATS: the fleet's account from its roster (`driveby fleet hub-config`), as a real hub's:
+# each trailer may publish only under its own subjects and write only its own window bucket.
+# The roster holds bcrypt hashes of the passwords, made here with Python's crypt.
+hash() { python3 -W ignore -c 'import crypt,sys; print(crypt.crypt(sys.argv[1], crypt.mksalt(crypt.METHOD_BLOWFISH, rounds=16)))' "$1"; }
 echo "ingest-secret" > "$dir/ingest.password"
+{
+    echo "fleet = \"$fleet\""
+    echo "account = \"FLEET\""
+    printf '[[ingest]]\nuser = "ingest"\npassword_hash = "%s"\n' "$(hash ingest-secret)"
+    for t in "${trailers[@]}"; do
+        echo "$t-secret" > "$dir/$t.password"
+        printf '[[trailer]]\nname = "%s"\npassword_hash = "%s"\n' "$t" "$(hash "$t-secret")"
+    done
+} > "$dir/roster.toml"
+"$bin" fleet hub-config --roster "$dir/roster.toml" > "$dir/account.conf"
 client=() routes=()
 for i in 0 1 2; do client+=("$(port)"); routes+=("$(port)"); done
 route_list="nats-route://127.0.0.1:${routes[0]}, nats-route://127.0.0.1:${routes[1]}, nats-route://127.0.0.1:${routes[2]}"
@@ -58,9 +65,9 @@ server_name: n$i
 listen: 127.0.0.1:${client[$i]}
 jetstream { store_dir: "$dir/js-$i" }
 cluster { name: local-fleet, listen: 127.0.0.1:${routes[$i]}, routes: [$route_list] }
-accounts { FLEET { jetstream: enabled, users: [
-      $users
-] } }
+accounts {
+  include "account.conf"
+}
 CONF
     nats-server -c "$dir/nats-$i.conf" > "$dir/nats-$i.log" 2>&1 &
     pids+=($!)
