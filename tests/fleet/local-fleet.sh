@@ -8,7 +8,9 @@
 # Needs nats-server and PostgreSQL (Debian: apt-get install nats-server postgresql).
 # Set KEEP=1 to leave the folder (configs, logs, databases) behind. Set WEB=1 to keep the fleet
 # running with the dashboard (`driveby fleet web`) on http://127.0.0.1:${WEB_PORT:-8080}/ for an
-# engineer account whose password it prints, until Ctrl-C.
+# engineer account whose password it prints, until Ctrl-C. Set SIM=K for K simulated trailers
+# instead (`driveby fleet simulate`: SIM_BRIDGES bridges, 5 by default, for SIM_DAYS days, 14,
+# the first bridge damped 2 % -> 3 % half way).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 bin="${1:-$repo/target/release/driveby}"
@@ -38,8 +40,15 @@ as_pg() {
 }
 port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 
-trailers=(trailer-01 trailer-02 trailer-03)
 fleet=demo-fleet
+if [ -n "${SIM:-}" ]; then
+    "$bin" fleet simulate --trailers "$SIM" --bridges "${SIM_BRIDGES:-5}" --days "${SIM_DAYS:-14}" \
+        --damaged 1 --out "$dir/sim" > "$dir/sim.txt" 2> "$dir/sim.log"
+    head -1 "$dir/sim.txt" | sed 's/^/==> simulated: /'
+    mapfile -t trailers < <(cd "$dir/sim" && ls -d sim-trailer-*)
+else
+    trailers=(trailer-01 trailer-02 trailer-03)
+fi
 
 # NATS: the fleet's account from its roster (`driveby fleet hub-config`), as a real hub's:
 # each trailer may publish only under its own subjects and write only its own window bucket.
@@ -96,20 +105,25 @@ CONF
 "$bin" fleet ingest --config "$dir/fleet.toml" --log-format json > "$dir/ingest.log" 2>&1 &
 pids+=($!)
 
-# Trailers: each analyses a part of the replay corpus into its own results store and runs
-# its uplink.
+# Trailers: each analyses a part of the replay corpus into its own results store (or has its
+# simulated one) and runs its uplink.
 files=("$repo"/replay/*.mcap)
 expected=0
 for k in "${!trailers[@]}"; do
     t="${trailers[$k]}"
-    part=("${files[@]:$((k * 3)):4}")
-    "$bin" analyze "${part[@]}" --db "$dir/$t.sqlite" > /dev/null 2>> "$dir/$t.analyze.log" || true
-    n="$(python3 -c 'import sqlite3,sys; print(sqlite3.connect(sys.argv[1]).execute("select count(*) from crossings").fetchone()[0])' "$dir/$t.sqlite")"
+    store="$dir/$t.sqlite"
+    if [ -n "${SIM:-}" ]; then
+        store="$dir/sim/$t/results.sqlite"
+    else
+        part=("${files[@]:$((k * 3)):4}")
+        "$bin" analyze "${part[@]}" --db "$store" > /dev/null 2>> "$dir/$t.analyze.log" || true
+    fi
+    n="$(python3 -c 'import sqlite3,sys; print(sqlite3.connect(sys.argv[1]).execute("select count(*) from crossings").fetchone()[0])' "$store")"
     expected=$((expected + n))
     cat > "$dir/$t.uplink.toml" <<CONF
 fleet = "$fleet"
 trailer = "$t"
-store = "$dir/$t.sqlite"
+store = "$store"
 state = "$dir/$t.uplink.sqlite"
 servers = [$servers]
 poll_interval_s = 0.5
