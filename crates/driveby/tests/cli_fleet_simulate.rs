@@ -1,7 +1,7 @@
 //! `driveby fleet simulate` as a user runs it: one results store per trailer with every
 //! simulated crossing in it (read back with the processor's store code), the same stores again
-//! for the same seed, the damaged bridge's truth from its day on, and usage errors for a fleet
-//! that cannot be made.
+//! for the same seed on another number of threads, the damaged bridge's truth from its day on,
+//! and usage errors for a fleet that cannot be made.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -45,7 +45,8 @@ fn stores(out: &Path, trailers: &[&str]) -> BTreeMap<(String, String, u64), Stri
 fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
     let trailers = ["sim-trailer-0000", "sim-trailer-0001", "sim-trailer-0002"];
     let mut runs = Vec::new();
-    for k in 0..2 {
+    // On two threads and on one: each trailer's draws are its own, whatever runs beside it.
+    for (k, jobs) in ["2", "1"].into_iter().enumerate() {
         let out = temp(&format!("same{k}"));
         let o = out.to_str().expect("utf-8 path");
         let (code, stdout, err) = driveby(&[
@@ -66,7 +67,7 @@ fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
             "--damaged-damping",
             "4",
             "--jobs",
-            "2",
+            jobs,
             "--out",
             o,
         ]);
@@ -92,7 +93,10 @@ fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
         runs.push(got);
         let _ = std::fs::remove_dir_all(&out);
     }
-    assert_eq!(runs[0], runs[1], "the same seed stores the same reports");
+    assert_eq!(
+        runs[0], runs[1],
+        "the same seed stores the same reports, on any number of threads"
+    );
 
     // The truth each report carries: the damaged bridge at 4 % from day 1, the other at 2 %.
     let start_ns = 1_767_225_600_000_000_000_u64;
