@@ -133,6 +133,28 @@ fn the_plain_case_is_a_clean_crossing() {
     // 2 m at 20 m/s.
     let lag = r.lag_s.expect("lag");
     assert!((lag - 0.1).abs() < 1e-6, "{lag}");
+    // The window: 0.2 s before the front axle's entry (0.2 s) to 0.2 s after the rear axle's
+    // exit (3.8 s).
+    assert_eq!(r.window_start_ns, Some(T0));
+    assert_eq!(r.window_end_ns, Some(T0 + 4_000_000_000));
+}
+
+#[test]
+fn more_than_max_missing_samples_on_either_axle_flags_sample_gaps() {
+    let mut case = Case::new();
+    let max = case.config.max_missing_samples;
+    case.front.missing = max;
+    case.rear.missing = max;
+    let r = analysed(&case);
+    assert_eq!(r.quality.missing_samples, [max, max]);
+    assert!(r.quality.flags.is_empty(), "{:?}", r.quality);
+    case.rear.missing = max + 1;
+    let r = analysed(&case);
+    assert_eq!(r.quality.missing_samples, [max, max + 1]);
+    assert_eq!(r.quality.flags, [QualityFlag::SampleGaps]);
+    case.rear.missing = 0;
+    case.front.missing = max + 1;
+    assert_eq!(analysed(&case).quality.flags, [QualityFlag::SampleGaps]);
 }
 
 #[test]
