@@ -53,6 +53,9 @@ pub struct NatsConfig {
     /// Extra root certificate (PEM) for the servers' certificates.
     pub ca_file: Option<PathBuf>,
     pub credentials: Credentials,
+    /// Where replies come: a trailer's own prefix (crate::subjects::trailer_inbox), which its
+    /// permissions limit it to; `None`, the client's default (`_INBOX`), for the back office.
+    pub inbox_prefix: Option<String>,
 }
 
 /// What `uplink.toml` holds.
@@ -164,7 +167,8 @@ impl UplinkConfig {
     ) -> Result<Self> {
         let origin = "uplink settings";
         check_names(origin, fleet, trailer)?;
-        let nats = nats_config(origin, servers, None, false, None, credentials)?;
+        let mut nats = nats_config(origin, servers, None, false, None, credentials)?;
+        nats.inbox_prefix = Some(crate::subjects::trailer_inbox(fleet, trailer));
         Ok(Self {
             fleet: fleet.to_owned(),
             trailer: trailer.to_owned(),
@@ -190,7 +194,7 @@ impl UplinkConfig {
         let f: UplinkFile = parse(path)?;
         check_names(&origin, &f.fleet, &f.trailer)?;
         let credentials = read_credentials(&origin, f.auth.as_ref())?;
-        let nats = nats_config(
+        let mut nats = nats_config(
             &origin,
             f.servers,
             f.tls,
@@ -198,6 +202,7 @@ impl UplinkConfig {
             f.ca_file,
             credentials,
         )?;
+        nats.inbox_prefix = Some(crate::subjects::trailer_inbox(&f.fleet, &f.trailer));
         if f.batch == 0 || f.batch > 10_000 {
             return Err(FleetError::invalid(&origin, "batch", f.batch, "1 to 10000"));
         }
@@ -573,5 +578,6 @@ pub fn nats_config(
         tls,
         ca_file,
         credentials,
+        inbox_prefix: None,
     })
 }

@@ -83,6 +83,9 @@ pub async fn connect(
         }
         Credentials::NkeySeed(seed) => opts.nkey(seed.clone()),
     };
+    if let Some(prefix) = &cfg.inbox_prefix {
+        opts = opts.custom_inbox_prefix(prefix);
+    }
     if cfg.tls {
         opts = opts.require_tls(true);
         if let Some(ca) = &cfg.ca_file {

@@ -32,8 +32,9 @@
 //! (a bcrypt hash made by `nats server passwd` or `mkpasswd -m bcrypt`); a trailer's `user`
 //! defaults to its `name`. A trailer may publish only [`subjects::trailer_permissions`]; an
 //! ingest worker [`subjects::ingest_permissions`] and the reads of every trailer's window
-//! bucket; the dashboard those reads alone; everyone subscribes to its replies
-//! ([`subjects::REPLY_SUBSCRIBE`]). [`Roster::account_config`] writes the account as an entry
+//! bucket; the dashboard those reads alone. A trailer subscribes only to its own replies
+//! ([`subjects::trailer_reply_subscribe`], the inbox its uplink uses), the back office to the
+//! default inbox ([`subjects::REPLY_SUBSCRIBE`]). [`Roster::account_config`] writes the account as an entry
 //! of a nats-server `accounts { }` block, with JetStream enabled, to be included there.
 
 use std::collections::BTreeMap;
@@ -263,6 +264,11 @@ impl Roster {
             account = self.account,
         );
         for m in &self.members {
+            // A trailer hears only its own replies; the back office uses the default inbox.
+            let replies = match &m.role {
+                Role::Trailer(t) => subjects::trailer_reply_subscribe(&self.fleet, t),
+                _ => subjects::REPLY_SUBSCRIBE.to_owned(),
+            };
             let (what, publish) = match &m.role {
                 Role::Trailer(t) => (
                     format!("trailer {t}"),
@@ -286,8 +292,7 @@ impl Roster {
                 Some(p) if p.is_empty() => {
                     let _ = writeln!(
                         out,
-                        "    {{ {who}, permissions: {{\n      publish: {{ deny: [\">\"] }}\n      subscribe: {{ allow: [\"{}\"] }}\n    }} }}",
-                        subjects::REPLY_SUBSCRIBE
+                        "    {{ {who}, permissions: {{\n      publish: {{ deny: [\">\"] }}\n      subscribe: {{ allow: [\"{replies}\"] }}\n    }} }}"
                     );
                 }
                 None => {
@@ -296,9 +301,8 @@ impl Roster {
                 Some(p) => {
                     let _ = writeln!(
                         out,
-                        "    {{ {who}, permissions: {{\n      publish: {{ allow: [{}] }}\n      subscribe: {{ allow: [\"{}\"] }}\n    }} }}",
+                        "    {{ {who}, permissions: {{\n      publish: {{ allow: [{}] }}\n      subscribe: {{ allow: [\"{replies}\"] }}\n    }} }}",
                         quoted(&p),
-                        subjects::REPLY_SUBSCRIBE
                     );
                 }
             }

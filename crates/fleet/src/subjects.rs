@@ -101,9 +101,21 @@ pub fn ingest_permissions() -> Vec<String> {
     ]
 }
 
-/// What every fleet user may subscribe to: the replies to its own requests and JetStream
-/// publishes (the client's default `_INBOX.` prefix).
+/// What a back-office user (ingest worker, dashboard) may subscribe to: the replies to its
+/// requests and JetStream publishes (the client's default `_INBOX.` prefix).
 pub const REPLY_SUBSCRIBE: &str = "_INBOX.>";
+
+/// A trailer's own reply subjects' prefix: its uplink asks for replies there
+/// (crate::connect), and it may subscribe only below it ([`trailer_reply_subscribe`]), so that
+/// no trailer can read another's acknowledgements and API replies.
+pub fn trailer_inbox(fleet: &str, trailer: &str) -> String {
+    format!("_INBOX.{fleet}.{trailer}")
+}
+
+/// What a trailer may subscribe to: its own replies.
+pub fn trailer_reply_subscribe(fleet: &str, trailer: &str) -> String {
+    format!("{}.>", trailer_inbox(fleet, trailer))
+}
 
 /// `(fleet, trailer)` of a report subject, or `None` for any other subject.
 pub fn parse_report_subject(subject: &str) -> Option<(&str, &str)> {

@@ -188,21 +188,39 @@ fn uplink_config(cluster: &NatsCluster, dir: &TempDir, trailer: &str, user: &Use
 }
 
 /// A JetStream context signed in as `user`, its requests given up after 2 s, and what the
-/// servers told that connection.
+/// servers told that connection. A trailer (`inbox` its name) asks for replies in its own
+/// inbox, as its uplink does.
 async fn js_as(
     cluster: &NatsCluster,
     user: &User,
+    inbox: Option<&str>,
 ) -> (
     async_nats::jetstream::Context,
     Arc<driveby_fleet::connect::ConnectionEvents>,
 ) {
-    let cfg = FleetConfig::new(cluster.urls(), user.credentials(), "unused").expect("config");
+    let mut cfg = FleetConfig::new(cluster.urls(), user.credentials(), "unused").expect("config");
+    cfg.nats.inbox_prefix = inbox.map(|t| driveby_fleet::subjects::trailer_inbox(FLEET, t));
     let (client, events) = driveby_fleet::connect::connect(&cfg.nats, &user.name)
         .await
         .expect("connect");
     let mut js = async_nats::jetstream::new(client);
     js.set_timeout(Duration::from_secs(2));
     (js, events)
+}
+
+/// Waits for the server's refusal of a subscription to `subject` on the connection of
+/// `events`.
+async fn subscribe_refusal(
+    events: &driveby_fleet::connect::ConnectionEvents,
+    subject: &str,
+) -> String {
+    wait_for("the server's refusal", LIMIT, || async {
+        events.snapshot().server_errors.into_iter().find(|e| {
+            e.contains("Permissions Violation for Subscription")
+                && e.contains(&format!("\"{subject}\""))
+        })
+    })
+    .await
 }
 
 /// Waits for the server's refusal of a publish to `subject` on the connection of `events`.
@@ -260,7 +278,7 @@ async fn each_role_of_the_roster_does_its_job_on_the_real_cluster_and_nothing_of
     .await;
 
     // ...and acknowledged every one of them (a refused ack would leave them pending).
-    let (js_w, events_w) = js_as(&cluster, worker).await;
+    let (js_w, events_w) = js_as(&cluster, worker, None).await;
     wait_for("every report acknowledged", LIMIT, || async {
         let mut c: async_nats::jetstream::consumer::PullConsumer = js_w
             .get_consumer_from_stream(&fleet.durable, STREAM)
@@ -279,7 +297,7 @@ async fn each_role_of_the_roster_does_its_job_on_the_real_cluster_and_nothing_of
     refusal(&events_w, &subject).await;
 
     // Trailer A keeps a window in its own bucket.
-    let (js_a, _) = js_as(&cluster, ta).await;
+    let (js_a, _) = js_as(&cluster, ta, Some("ta")).await;
     let bucket = window_bucket(FLEET, "ta");
     let store = js_a
         .create_object_store(async_nats::jetstream::object_store::Config {
@@ -298,8 +316,45 @@ async fn each_role_of_the_roster_does_its_job_on_the_real_cluster_and_nothing_of
         .await
         .expect("ta writes its window");
 
+    // Trailer A hears only its own replies: another trailer's inbox, and the default one that
+    // every back-office reply goes to, are refused to it.
+    let mut a_cfg = FleetConfig::new(cluster.urls(), ta.credentials(), "unused").expect("config");
+    a_cfg.nats.inbox_prefix = Some(driveby_fleet::subjects::trailer_inbox(FLEET, "ta"));
+    let (a_client, a_events) = driveby_fleet::connect::connect(&a_cfg.nats, "ta listening")
+        .await
+        .expect("connect");
+    let others = [
+        format!("{}.>", driveby_fleet::subjects::trailer_inbox(FLEET, "tc")),
+        "_INBOX.>".to_owned(),
+    ];
+    let mut subs = Vec::new();
+    for subject in &others {
+        subs.push(
+            a_client
+                .subscribe(subject.clone())
+                .await
+                .expect("subscribe sent"),
+        );
+        subscribe_refusal(&a_events, subject).await;
+    }
+    let own = driveby_fleet::subjects::trailer_reply_subscribe(FLEET, "ta");
+    let _own_sub = a_client
+        .subscribe(own.clone())
+        .await
+        .expect("subscribe sent");
+    a_client.flush().await.expect("flush");
+    assert!(
+        !a_events
+            .snapshot()
+            .server_errors
+            .iter()
+            .any(|e| e.contains(&format!("\"{own}\""))),
+        "its own inbox is refused: {:?}",
+        a_events.snapshot().server_errors
+    );
+
     // The dashboard and the worker read it, object and bytes.
-    let (js_d, events_d) = js_as(&cluster, web).await;
+    let (js_d, events_d) = js_as(&cluster, web, None).await;
     for (who, js) in [("dashboard", &js_d), ("worker", &js_w)] {
         let b = js.get_object_store(&bucket).await.expect(who);
         let mut object = b.get("bridge-1/17.mcap").await.expect(who);
