@@ -271,31 +271,36 @@ fn axle_rates_must_be_positive_numbers_within_1e_3_of_each_other() {
     let mut case = Case::new();
     case.front.rate_hz = f64::NAN;
     assert!(!case.report().complete);
-    // 500 ppm apart is one stream.
-    let mut case = Case::new();
-    case.rear.rate_hz = FS * 1.0005;
-    analysed(&case);
+    // 500 ppm apart is one stream, and so is exactly 1e-3 (1 Hz in 1000) either way: the
+    // largest difference that still is.
+    for rear_rate in [FS * 1.0005, FS + 1.0, FS - 1.0] {
+        let mut case = Case::new();
+        case.rear.rate_hz = rear_rate;
+        analysed(&case);
+    }
 }
 
 #[test]
 fn a_rear_axle_starting_later_cuts_the_front_axles_earlier_samples() {
     let mut case = Case::new();
     // The rear's first sample is the front's fourth: the common grid starts there, so the
-    // front's saturated sample 2 is outside it and sample 3 inside; the rear's sample 10 (the
-    // grid's 10th) is inside.
+    // front's saturated sample 2 is outside it and sample 3 inside; the rear's first sample is
+    // the grid's first (read once, not held over several grid samples) and its sample 3994 is
+    // the grid's 3994th of 3997.
     case.rear = series(T0 + 3_000_000, FS, tone(N, 3.0, 0.3, 1.0));
     case.front.samples_mps2[2] = 180.0;
     case.front.samples_mps2[3] = 170.0;
-    case.rear.samples_mps2[10] = 190.0;
+    case.rear.samples_mps2[0] = 190.0;
+    case.rear.samples_mps2[3994] = 190.0;
     let r = analysed(&case);
-    assert_eq!(r.quality.saturated_samples, 2, "{:?}", r.quality);
+    assert_eq!(r.quality.saturated_samples, 3, "{:?}", r.quality);
     assert_eq!(r.window_start_ns, Some(T0));
 
     // Starting on the same sample, both of the front's count.
     let mut same = Case::new();
     same.front.samples_mps2[0] = 180.0;
     same.front.samples_mps2[1] = 170.0;
-    same.rear.samples_mps2[10] = 190.0;
+    same.rear.samples_mps2[0] = 190.0;
     assert_eq!(analysed(&same).quality.saturated_samples, 3);
 }
 
@@ -424,4 +429,18 @@ fn a_peak_on_a_hand_set_bands_edge_is_refused_even_with_the_trailers_resonances(
         let e = r.error.as_deref().unwrap_or_default();
         assert!(e.contains("on its edge"), "{e}");
     }
+}
+
+#[test]
+fn a_rear_axle_ending_earlier_ends_the_common_grid() {
+    let mut case = Case::new();
+    // The rear's 3000 samples end 1 s before the front's: the front's saturated sample 2500 is
+    // on the common grid, its sample 3500 after it.
+    case.rear.samples_mps2.truncate(3000);
+    case.front.samples_mps2[2500] = 170.0;
+    case.front.samples_mps2[3500] = 170.0;
+    let r = analysed(&case);
+    assert_eq!(r.quality.saturated_samples, 1, "{:?}", r.quality);
+    // 3000 grid samples less the 0.1 s lag and the interpolator's support.
+    assert!((2800..2900).contains(&r.samples), "{}", r.samples);
 }
