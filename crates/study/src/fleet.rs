@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::detection::cases::Variation;
-use crate::detection::pool::{bridge, registry_f1_hz};
+use crate::detection::pool::{bridge, drifted, factor, registry_f1_hz};
 use crate::rng::Rng;
 use crate::shipped::{self, ShippedDesign};
 
@@ -208,10 +208,6 @@ fn preset(t: VehiclePreset) -> Result<(VehicleModel, Option<TrailerResonances>)>
     Ok((t.model()?, res))
 }
 
-fn factor(percent: f64, rng: &mut Rng) -> f64 {
-    (1.0 + percent / 100.0 * rng.normal()).max(0.5)
-}
-
 /// Trailer `i`'s own unit of its type (each axle and body off the data sheet by the unit
 /// spread) with its payload on the loaded body (the truck's, or the front car's).
 fn unit(plan: &FleetPlan, base: &VehicleModel, i: usize) -> (VehicleModel, f64) {
@@ -235,31 +231,6 @@ fn unit(plan: &FleetPlan, base: &VehicleModel, i: usize) -> (VehicleModel, f64) 
         }
     }
     (v, payload)
-}
-
-/// This trip's vehicle: load, tyre pressure and suspension drift (the detection study's).
-fn drifted(base: &VehicleModel, var: &Variation, rng: &mut Rng) -> VehicleModel {
-    let mut v = base.clone();
-    for (k, body) in v.bodies.iter_mut().enumerate() {
-        let percent = if k == 0 {
-            var.truck_load_percent
-        } else {
-            var.trailer_load_percent
-        };
-        let f = factor(percent, rng);
-        body.mass_kg *= f;
-        if let Some(i) = body.pitch_inertia_kgm2.as_mut() {
-            *i *= f;
-        }
-    }
-    let tyre = factor(var.tyre_common_percent, rng);
-    let susp = factor(var.suspension_percent, rng);
-    for axle in &mut v.axles {
-        axle.tyre_stiffness_npm *= tyre * factor(var.tyre_each_percent, rng);
-        axle.suspension_stiffness_npm *= susp;
-        axle.suspension_damping_nspm *= susp;
-    }
-    v
 }
 
 /// A progress bar on a terminal; elsewhere a line now and then.

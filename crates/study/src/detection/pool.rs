@@ -117,7 +117,8 @@ pub fn bridge(
     Bridge::build(&config).context("building the bridge")
 }
 
-fn factor(percent: f64, rng: &mut Rng) -> f64 {
+/// A spread of `percent` (one standard deviation) as a factor, at least 0.5.
+pub(crate) fn factor(percent: f64, rng: &mut Rng) -> f64 {
     (1.0 + percent / 100.0 * rng.normal()).max(0.5)
 }
 
@@ -138,8 +139,9 @@ fn unit_vehicle(var: &Variation, rng: &mut Rng) -> Result<VehicleModel> {
     Ok(v)
 }
 
-/// This trip's vehicle: payload, tyre pressure and suspension drift.
-fn drifted(base: &VehicleModel, var: &Variation, rng: &mut Rng) -> VehicleModel {
+/// This trip's vehicle: payload, tyre pressure and suspension drift (also the simulated
+/// fleet's, crate::fleet).
+pub(crate) fn drifted(base: &VehicleModel, var: &Variation, rng: &mut Rng) -> VehicleModel {
     let mut v = base.clone();
     for (k, body) in v.bodies.iter_mut().enumerate() {
         let percent = if k == 0 {
