@@ -312,9 +312,26 @@ fn a_rear_axle_starting_more_than_a_second_earlier_is_read_from_its_own_clock() 
     let mut rear = tone(N + 1500, 3.0, 0.3, 1.0);
     rear[1600] = 170.0;
     rear[1400] = 170.0;
+    // A whole number of samples apart, so its samples are used as they are: a flat top of six
+    // at its extreme (and saturated) stays flat.
+    for v in &mut rear[1757..1763] {
+        *v = 180.0;
+    }
     case.rear = series(T0 - 1_500_000_000, FS, rear);
     let r = analysed(&case);
-    assert_eq!(r.quality.saturated_samples, 1, "{:?}", r.quality);
+    assert_eq!(r.quality.saturated_samples, 1 + 6, "{:?}", r.quality);
+    assert_eq!(r.quality.clipped_runs, 1, "{:?}", r.quality);
+}
+
+#[test]
+fn a_rear_axle_ending_within_half_a_sample_of_the_grids_last_point_is_held_at_its_last_sample() {
+    let mut case = Case::new();
+    // 0.7 of a sample off the grid and 3000 samples long: the grid's last point (3 s after the
+    // front's first sample) is 2999.7 samples into the rear's record, beyond its last sample,
+    // which stands for it.
+    case.rear = series(T0 + 300_000, FS, tone(3000, 3.0, 0.3, 1.0));
+    let r = analysed(&case);
+    assert!((2800..2900).contains(&r.samples), "{}", r.samples);
 }
 
 #[test]
@@ -443,4 +460,15 @@ fn a_rear_axle_ending_earlier_ends_the_common_grid() {
     assert_eq!(r.quality.saturated_samples, 1, "{:?}", r.quality);
     // 3000 grid samples less the 0.1 s lag and the interpolator's support.
     assert!((2800..2900).contains(&r.samples), "{}", r.samples);
+}
+
+#[test]
+fn a_trailer_standing_still_has_a_speed_cv_of_0() {
+    // A mean speed of 0 has no coefficient of variation: 0 is reported, not 0 / 0.
+    let mut case = Case::new();
+    case.speed = (0..=40).map(|k| (T0 + k * 100_000_000, 0.0)).collect();
+    let r = case.report();
+    assert_eq!(r.speed_mps, 0.0);
+    assert_eq!(r.speed_max_mps, 0.0);
+    assert_eq!(r.quality.speed_cv, 0.0);
 }
