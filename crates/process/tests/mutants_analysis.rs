@@ -384,6 +384,8 @@ fn a_speed_track_short_of_the_windows_ends_by_more_than_0_2_s_is_extrapolated() 
         // 0.099 s early and 0.699 s early.
         (0, 3900, false),
         (0, 3300, true),
+        // Short at both ends.
+        (300, 3300, true),
     ] {
         let mut case = Case::new();
         case.speed = track(from_ms, to_ms);
