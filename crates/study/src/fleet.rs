@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::detection::cases::Variation;
-use crate::detection::pool::{bridge, drifted, factor, registry_f1_hz};
+use crate::detection::pool::{bridge, drifted, registry_f1_hz, unit_spread};
 use crate::rng::Rng;
 use crate::shipped::{self, ShippedDesign};
 
@@ -213,16 +213,7 @@ fn preset(t: VehiclePreset) -> Result<(VehicleModel, Option<TrailerResonances>)>
 fn unit(plan: &FleetPlan, base: &VehicleModel, i: usize) -> (VehicleModel, f64) {
     let mut rng = Rng::keyed(plan.seed, &[KEY_TRAILER, i as u64]);
     let mut v = base.clone();
-    let p = plan.variation.trailer_unit_percent;
-    for body in &mut v.bodies {
-        body.mass_kg *= factor(p, &mut rng);
-    }
-    for a in &mut v.axles {
-        a.unsprung_mass_kg *= factor(p, &mut rng);
-        a.suspension_stiffness_npm *= factor(p, &mut rng);
-        a.suspension_damping_nspm *= factor(p, &mut rng);
-        a.tyre_stiffness_npm *= factor(p, &mut rng);
-    }
+    unit_spread(&mut v, plan.variation.trailer_unit_percent, &mut rng);
     let payload = 1.0 + plan.payload_percent / 100.0 * (2.0 * rng.uniform() - 1.0);
     if let Some(body) = v.bodies.first_mut() {
         body.mass_kg *= payload;

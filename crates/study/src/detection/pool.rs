@@ -126,17 +126,22 @@ pub(crate) fn factor(percent: f64, rng: &mut Rng) -> f64 {
 /// data sheet by the unit spread.
 fn unit_vehicle(var: &Variation, rng: &mut Rng) -> Result<VehicleModel> {
     let mut v = VehiclePreset::TruckTrailer.model()?;
-    let p = var.trailer_unit_percent;
+    unit_spread(&mut v, var.trailer_unit_percent, rng);
+    Ok(v)
+}
+
+/// Each body's mass and each axle's properties off the data sheet by a spread of `percent`
+/// (also the simulated fleet's units, crate::fleet).
+pub(crate) fn unit_spread(v: &mut VehicleModel, percent: f64, rng: &mut Rng) {
     for body in &mut v.bodies {
-        body.mass_kg *= factor(p, rng);
+        body.mass_kg *= factor(percent, rng);
     }
     for a in &mut v.axles {
-        a.unsprung_mass_kg *= factor(p, rng);
-        a.suspension_stiffness_npm *= factor(p, rng);
-        a.suspension_damping_nspm *= factor(p, rng);
-        a.tyre_stiffness_npm *= factor(p, rng);
+        a.unsprung_mass_kg *= factor(percent, rng);
+        a.suspension_stiffness_npm *= factor(percent, rng);
+        a.suspension_damping_nspm *= factor(percent, rng);
+        a.tyre_stiffness_npm *= factor(percent, rng);
     }
-    Ok(v)
 }
 
 /// This trip's vehicle: payload, tyre pressure and suspension drift (also the simulated
