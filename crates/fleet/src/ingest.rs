@@ -441,7 +441,8 @@ type Fetched = (jetstream::Message, i64, Parsed);
 /// therefore stored as it comes, not after a half-second pull has run out, and a backlog
 /// still comes `max` at a time. A failed pull request is counted, waited out with a doubling
 /// `delay`, and returns what came before it; a pull broken off midway (counted) keeps what
-/// came, as a pull that ran out does.
+/// came, as a pull that ran out does, and so does a pull left unanswered for
+/// [`PULL_SILENCE`].
 async fn fetch_batch(
     consumer: &PullConsumer,
     max: usize,
@@ -456,10 +457,10 @@ async fn fetch_batch(
         .expires(Duration::from_millis(500))
         .messages()
         .await;
-    let mut ok = take_pull(first, &mut batch, stats).await;
+    let mut ok = take_pull(first, &mut batch, stats, PULL_SILENCE).await;
     if ok && !batch.is_empty() && max > 1 {
         let rest = consumer.fetch().max_messages(max - 1).messages().await;
-        ok = take_pull(rest, &mut batch, stats).await;
+        ok = take_pull(rest, &mut batch, stats, PULL_SILENCE).await;
     }
     if ok {
         *delay = Duration::from_millis(100);
@@ -471,13 +472,26 @@ async fn fetch_batch(
     batch
 }
 
+/// How long a pull may go without a message or its end before it is given up. A pull request
+/// whose server went down before answering is never answered: the client reconnects to another
+/// node, and a no-wait fetch has no expiry of its own to end it, so without this a worker would
+/// wait on it for ever, its last commit neither counted nor acknowledged.
+pub const PULL_SILENCE: Duration = Duration::from_secs(5);
+
 /// Decodes one pull's messages into `batch`; false when the pull request failed (counted and
-/// logged). A pull broken off midway is counted and logged and keeps what came.
-async fn take_pull<E: std::fmt::Display>(
-    pulled: std::result::Result<pull::Batch, E>,
+/// logged). A pull broken off midway, or silent for `silence`, is counted and logged and keeps
+/// what came.
+async fn take_pull<S, E, F>(
+    pulled: std::result::Result<S, E>,
     batch: &mut Vec<Fetched>,
     stats: &IngestStats,
-) -> bool {
+    silence: Duration,
+) -> bool
+where
+    S: futures_util::Stream<Item = std::result::Result<jetstream::Message, F>> + Unpin,
+    E: std::fmt::Display,
+    F: std::fmt::Display,
+{
     let mut messages = match pulled {
         Ok(m) => m,
         Err(e) => {
@@ -486,7 +500,17 @@ async fn take_pull<E: std::fmt::Display>(
             return false;
         }
     };
-    while let Some(m) = messages.next().await {
+    loop {
+        let Ok(next) = tokio::time::timeout(silence, messages.next()).await else {
+            stats.errors.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(
+                silent_s = silence.as_secs_f64(),
+                kept = batch.len(),
+                "pull unanswered (its server likely went down); keeping what came"
+            );
+            break;
+        };
+        let Some(m) = next else { break };
         match m {
             Ok(msg) => {
                 let seq = msg.info().map(|i| i.stream_sequence as i64).unwrap_or(-1);
@@ -650,4 +674,30 @@ pub fn run_blocking(
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pull whose answer never comes (its server died with the request) must end, counted,
+    /// so that the worker goes on and acknowledges the batch it committed meanwhile.
+    #[tokio::test]
+    async fn a_pull_left_unanswered_ends_and_is_counted() {
+        let stats = IngestStats::default();
+        let mut batch = Vec::new();
+        let never = futures_util::stream::pending::<
+            std::result::Result<jetstream::Message, std::io::Error>,
+        >();
+        let pulled = Ok::<_, std::io::Error>(never);
+        let silence = Duration::from_millis(200);
+        let ended = tokio::time::timeout(
+            Duration::from_secs(30),
+            take_pull(pulled, &mut batch, &stats, silence),
+        )
+        .await;
+        assert_eq!(ended.ok(), Some(true), "the silent pull never ended");
+        assert_eq!(stats.errors.load(Ordering::Relaxed), 1);
+        assert!(batch.is_empty());
+    }
 }
