@@ -10,7 +10,8 @@
 # running with the dashboard (`driveby fleet web`) on http://127.0.0.1:${WEB_PORT:-8080}/ for an
 # engineer account whose password it prints, until Ctrl-C. Set SIM=K for K simulated trailers
 # instead (`driveby fleet simulate`: SIM_BRIDGES bridges, 5 by default, for SIM_DAYS days, 14,
-# the first bridge damped 2 % -> 3 % half way).
+# the first bridge damped 2 % -> 3 % half way; each crossing also recorded as the daemon records
+# it, so that the uplinks send its raw window as well).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 bin="${1:-$repo/target/release/driveby}"
@@ -43,7 +44,7 @@ port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); 
 fleet=demo-fleet
 if [ -n "${SIM:-}" ]; then
     "$bin" fleet simulate --trailers "$SIM" --bridges "${SIM_BRIDGES:-5}" --days "${SIM_DAYS:-14}" \
-        --damaged 1 --out "$dir/sim" > "$dir/sim.txt" 2> "$dir/sim.log"
+        --damaged 1 --recordings --out "$dir/sim" > "$dir/sim.txt" 2> "$dir/sim.log"
     head -1 "$dir/sim.txt" | sed 's/^/==> simulated: /'
     mapfile -t trailers < <(cd "$dir/sim" && ls -d sim-trailer-*)
 else
@@ -112,8 +113,10 @@ expected=0
 for k in "${!trailers[@]}"; do
     t="${trailers[$k]}"
     store="$dir/$t.sqlite"
+    recordings=""
     if [ -n "${SIM:-}" ]; then
         store="$dir/sim/$t/results.sqlite"
+        recordings="recordings = \"$dir/sim/$t/recordings\""
     else
         part=("${files[@]:$((k * 3)):4}")
         "$bin" analyze "${part[@]}" --db "$store" > /dev/null 2>> "$dir/$t.analyze.log" || true
@@ -127,6 +130,7 @@ store = "$store"
 state = "$dir/$t.uplink.sqlite"
 servers = [$servers]
 poll_interval_s = 0.5
+$recordings
 [auth]
 user = "$t"
 password_file = "$dir/$t.password"

@@ -3,12 +3,14 @@
 //! processor's analysis into the trailer's results store (driveby_study::fleet, what `driveby
 //! fleet simulate` runs), then real uplinks, the 3-node NATS JetStream cluster and an ingest
 //! worker into PostgreSQL, where the fleet statistic judges the bridges. Every report arrives
-//! once, the damaged bridge alarms, the others do not. An ignored bench runs a large fleet the
-//! same way and measures it (BENCHMARKS.md).
+//! once, the damaged bridge alarms, the others do not; every crossing's raw window, cut by the
+//! uplink from the trailer's recordings, reaches its bucket (one read back with python `mcap`).
+//! An ignored bench runs a large fleet the same way and measures it (BENCHMARKS.md).
 
 mod common;
 
 use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -16,9 +18,13 @@ use common::{FLEET, NatsCluster, Postgres, TempDir, User, fleet_rows, uplink_con
 use driveby_fleet::config::FleetConfig;
 use driveby_fleet::ingest::{IngestStats, run_worker};
 use driveby_fleet::statistic::StatConfig;
+use driveby_fleet::subjects::{window_bucket, window_object};
 use driveby_fleet::uplink::Uplink;
+use driveby_fleet::uplink::state::State;
+use driveby_fleet::uplink::window::window_of;
 use driveby_process::store::Store;
 use driveby_study::fleet::{FleetPlan, FleetRun, simulate_on};
+use tokio::io::AsyncReadExt;
 use tokio::sync::watch;
 
 const LIMIT: Duration = Duration::from_secs(60);
@@ -37,6 +43,7 @@ fn plan() -> FleetPlan {
     p.from_day = 7;
     p.damaged_percent = 8.0;
     p.seed = 7;
+    p.recordings = true;
     p
 }
 
@@ -103,7 +110,8 @@ async fn a_simulated_fleet_arrives_once_and_only_the_damaged_bridge_alarms() {
         .trailers
         .iter()
         .map(|t| {
-            let up = uplink_config(&cluster, dir.path(), &t.id, &t.store);
+            let mut up = uplink_config(&cluster, dir.path(), &t.id, &t.store);
+            up.recordings = t.recordings.clone();
             let rx = stop_rx.clone();
             tokio::spawn(async move {
                 let u = Uplink::connect(up).await.expect("uplink connects");
@@ -173,12 +181,142 @@ async fn a_simulated_fleet_arrives_once_and_only_the_damaged_bridge_alarms() {
         assert!(*k >= 4, "{b} judged by {k} trailers");
     }
 
+    // Every crossing's raw window, cut from its trailer's recordings, stored by the hub.
+    wait_for("every raw window sent", LIMIT, || async {
+        let (sent, lost) = windows(&run, dir.path());
+        assert_eq!(lost, 0, "windows dropped, unavailable or unsendable");
+        (sent == run.crossings as u64).then_some(())
+    })
+    .await;
+    check_a_window(&run, &cfg).await;
+
     let _ = stop_tx.send(true);
     for u in uplinks {
         u.await.expect("uplink ends");
     }
     worker.await.expect("worker ends");
     cluster.kill_all();
+}
+
+/// Waits for the uplinks (started at `since`) to send the `n` backlog crossings' raw windows and
+/// prints how long it took and their bytes: the excerpts (what crosses the link) and the
+/// buckets' streams per replica.
+async fn window_figures(
+    run: &FleetRun,
+    dir: &Path,
+    js: &async_nats::jetstream::Context,
+    n: u64,
+    since: Instant,
+) {
+    loop {
+        let (sent, lost) = windows(run, dir);
+        assert_eq!(lost, 0, "windows dropped, unavailable or unsendable");
+        if sent == n {
+            break;
+        }
+        assert!(
+            since.elapsed() < Duration::from_secs(3600),
+            "windows too slow"
+        );
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+    let s = since.elapsed().as_secs_f64();
+    let (mut excerpts, mut stored, mut recorded) = (0u64, 0u64, 0u64);
+    for t in &run.trailers {
+        let bucket = js
+            .get_object_store(window_bucket(FLEET, &t.id))
+            .await
+            .expect("the trailer's bucket");
+        let mut list = bucket.list().await.expect("list");
+        while let Some(o) = futures_util::StreamExt::next(&mut list).await {
+            excerpts += o.expect("object info").size as u64;
+        }
+        stored += js
+            .get_stream(format!("OBJ_{}", window_bucket(FLEET, &t.id)))
+            .await
+            .expect("the bucket's stream")
+            .info()
+            .await
+            .expect("its info")
+            .state
+            .bytes;
+        recorded += t.recording_bytes;
+    }
+    println!(
+        "{n} raw windows stored {s:.1} s after the uplinks started ({:.0}/s, {:.1} MB/s of \
+         excerpts); excerpt {:.0} B per crossing on the wire, {:.0} B per crossing in the \
+         buckets' streams per replica; the daemon's recordings {:.0} B per crossing; load {}",
+        n as f64 / s,
+        excerpts as f64 / s / 1e6,
+        excerpts as f64 / n as f64,
+        stored as f64 / n as f64,
+        recorded as f64 / run.crossings as f64,
+        load_average()
+    );
+}
+
+/// Raw windows the trailers' uplinks saw stored by the hub, and those they lost (dropped,
+/// unavailable or unsendable), from each uplink's own state.
+fn windows(run: &FleetRun, dir: &Path) -> (u64, u64) {
+    let (mut sent, mut lost) = (0, 0);
+    for t in &run.trailers {
+        let state = dir.join(format!("{}.uplink.sqlite", t.id));
+        if let Some(c) = State::open_read_only(&state)
+            .ok()
+            .flatten()
+            .and_then(|s| s.window_counts().ok())
+        {
+            sent += c.sent;
+            lost += c.dropped + c.unavailable + c.unsendable;
+        }
+    }
+    (sent, lost)
+}
+
+/// The first trailer's first crossing's window, read from its bucket by the crossing's
+/// identity and checked with python `mcap` against the crossing's recording: both axles,
+/// speed, GNSS and the report, exactly the recorded messages of the report's window.
+async fn check_a_window(run: &FleetRun, cfg: &FleetConfig) {
+    let t = &run.trailers[0];
+    let report = Store::open(&t.store)
+        .expect("store")
+        .report(1)
+        .expect("read")
+        .expect("the first crossing");
+    let recordings = t.recordings.as_ref().expect("recordings");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(recordings)
+        .expect("recordings")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), t.crossings, "one recording a crossing");
+    let (client, _) = driveby_fleet::connect::connect(&cfg.nats, "window reader")
+        .await
+        .expect("connect");
+    let js = async_nats::jetstream::new(client);
+    let bucket = js
+        .get_object_store(window_bucket(FLEET, &t.id))
+        .await
+        .expect("the trailer's bucket");
+    let mut object = bucket
+        .get(window_object(&report.bridge_id, report.t_enter_ns))
+        .await
+        .expect("the window by crossing identity");
+    let mut bytes = Vec::new();
+    object.read_to_end(&mut bytes).await.expect("read window");
+    let excerpt = recordings.with_file_name("excerpt.mcap");
+    std::fs::write(&excerpt, &bytes).expect("write excerpt");
+    let v = driveby_testkit::fleet::windows::check_excerpt(&excerpt, &files[0], &report);
+    let counts = v["counts"].as_object().expect("counts");
+    let (start, end) = window_of(&report);
+    // The window is most of the record: 64-sample batches of both axles over it.
+    let accel = counts["/trailer/accel"].as_u64().expect("accel count");
+    let want = 2.0 * (end - start) as f64 / 64e6;
+    assert!(
+        (accel as f64 - want).abs() <= 4.0,
+        "{accel} accel batches over {} s",
+        (end - start) as f64 / 1e9
+    );
 }
 
 fn env_or(name: &str, default: usize) -> usize {
@@ -233,7 +371,9 @@ async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
 /// the stores one report every `DRIVEBY_SIMFLEET_EVERY_MS` (10) ms across the fleet, each
 /// report's latency measured from its store insert to its row's `received_at`. Bytes per
 /// crossing: the envelope on the wire, the stream per replica, PostgreSQL per row, the trailer's
-/// results store. Raw windows are not covered: the simulated trailers have no recordings.
+/// results store. With `DRIVEBY_SIMFLEET_WINDOWS=1` every crossing is also recorded as the
+/// daemon records it and the uplinks cut and send the backlog's raw windows too: the time until
+/// the last is stored, and their bytes on the wire and in the buckets' streams per replica.
 /// `cargo test -p driveby-fleet --release --test simulated_fleet -- --ignored --nocapture`
 #[tokio::test]
 #[ignore = "a measurement: run by hand with --release --nocapture"]
@@ -243,11 +383,13 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
     let days = env_or("DRIVEBY_SIMFLEET_DAYS", 5).max(2);
     let poll_ms = env_or("DRIVEBY_SIMFLEET_POLL_MS", 1000) as u64;
     let every_ms = env_or("DRIVEBY_SIMFLEET_EVERY_MS", 10) as u64;
+    let with_windows = env_or("DRIVEBY_SIMFLEET_WINDOWS", 0) == 1;
     let dir = TempDir::new("sim-fleet-bench");
     let mut plan = FleetPlan::new(trailers, bridges, days);
     plan.route = env_or("DRIVEBY_SIMFLEET_ROUTE", 4).min(bridges);
     plan.damaged = 1;
     plan.from_day = days / 2;
+    plan.recordings = with_windows;
     let t = Instant::now();
     let sim = dir.path().join("simulated");
     let run = simulate_on(&plan, &sim, 0).expect("simulate");
@@ -330,6 +472,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
         .map(|tr| {
             let mut up = uplink_config(&cluster, dir.path(), &tr.id, &store_of(&tr.id));
             up.poll_interval = Duration::from_millis(poll_ms);
+            up.recordings = tr.recordings.clone();
             let rx = up_rx.clone();
             tokio::spawn(async move {
                 let u = Uplink::connect(up).await.expect("uplink connects");
@@ -375,6 +518,9 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
         store_bytes as f64 / run.crossings as f64,
         load_average()
     );
+    if with_windows {
+        window_figures(&run, dir.path(), &js, n_backlog as u64, t).await;
+    }
 
     let admin = driveby_fleet::pg::connect(&pg.conn_str())
         .await

@@ -8,16 +8,15 @@ mod common;
 
 use std::io::BufWriter;
 use std::path::Path;
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::{FLEET, NatsCluster, Postgres, TempDir, User, fill_store, real_report, wait_for};
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
 use driveby_fleet::ingest::{IngestStats, ensure_stream, run_worker};
 use driveby_fleet::subjects::{window_bucket, window_object};
-use driveby_fleet::uplink::window::window_of;
 use driveby_fleet::uplink::{Round, Uplink};
 use driveby_process::store::Store;
+use driveby_testkit::fleet::windows::check_excerpt;
 use driveby_testkit::{Msg, Run, T0_NS, demo_bridge, simulate, streams};
 use driveby_wire::axle::Axle;
 use driveby_wire::config::TrailerConfig;
@@ -100,10 +99,6 @@ async fn round_until(up: &mut Uplink, what: &str, mut done: impl FnMut(&Round) -
         assert!(Instant::now() < end, "timed out waiting for {what}: {r:?}");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-}
-
-fn python() -> String {
-    std::env::var("DRIVEBY_PYTHON").unwrap_or_else(|_| "python3".into())
 }
 
 async fn admin_js(cluster: &NatsCluster) -> async_nats::jetstream::Context {
@@ -195,47 +190,7 @@ async fn a_crossings_raw_window_reaches_its_trailers_bucket_and_python_mcap_read
     let excerpt = dir.path().join("excerpt.mcap");
     std::fs::write(&excerpt, &bytes).expect("write excerpt");
 
-    let (start, end) = window_of(report);
-    let out = Command::new(python())
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_window.py"))
-        .arg(&excerpt)
-        .arg(&recording)
-        .arg(start.to_string())
-        .arg(end.to_string())
-        .output()
-        .expect("python (set DRIVEBY_PYTHON, see tests/setup.sh)");
-    assert!(
-        out.status.success(),
-        "read_window.py: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let counts = v["counts"].as_object().expect("counts");
-    let mut topics: Vec<&str> = counts.keys().map(String::as_str).collect();
-    topics.sort_unstable();
-    assert_eq!(
-        topics,
-        [
-            "/crossing/report",
-            "/gnss/fix",
-            "/trailer/accel",
-            "/vehicle/speed"
-        ],
-        "{v}"
-    );
-    assert_eq!(
-        v["axles"].as_array().map(Vec::len),
-        Some(2),
-        "both axles: {v}"
-    );
-    assert_eq!(counts["/crossing/report"], 1);
-    assert_eq!(v["report"]["bridge_id"], report.bridge_id.as_str());
-    assert_eq!(v["report"]["t_enter_ns"], report.t_enter_ns);
-    assert_eq!(v["schemas"]["/crossing/report"], "driveby.CrossingReport");
-    // Exactly the window: every recorded message of it, byte for byte, and nothing outside.
-    assert_eq!(v["same_messages"], true, "{v}");
-    assert!(v["t_min"].as_u64().expect("t_min") >= start, "{v}");
-    assert!(v["t_max"].as_u64().expect("t_max") <= end, "{v}");
+    let v = check_excerpt(&excerpt, &recording, report);
     assert!(
         v["outside_messages"].as_u64().expect("outside") > 0,
         "the recording is longer than the window, so the cut is a real one: {v}"

@@ -11,7 +11,10 @@
 //! roads, the registry's annual-mean first frequency); each bridge has one road, which every
 //! trailer crossing it drives, and one weather per day (its frequency factor), which every
 //! crossing of that day sees. Each trailer drives a fixed route of `route` bridges once a day,
-//! leaving at its own time of day, at a speed of its own per crossing.
+//! leaving at its own time of day, at a speed of its own per crossing. With `recordings`, each
+//! crossing is also written as the acquisition daemon records it
+//! (`<out>/<trailer>/recordings/`, [`crate::recording`]), so the trailer's uplink cuts and sends
+//! its raw window as a real trailer's does.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -68,6 +71,8 @@ pub struct FleetPlan {
     /// Payload of each trailer, percent of its type's loaded body mass: drawn once per trailer
     /// uniformly within +- this.
     pub payload_percent: f64,
+    /// Each crossing also written as the daemon's recording, for the uplink's raw windows.
+    pub recordings: bool,
 }
 
 impl FleetPlan {
@@ -89,6 +94,7 @@ impl FleetPlan {
             first_day_of_year: 0.0,
             variation: Variation::default(),
             payload_percent: 20.0,
+            recordings: false,
         }
     }
 
@@ -179,6 +185,10 @@ pub struct FleetTrailer {
     pub payload_factor: f64,
     pub route: Vec<String>,
     pub store: PathBuf,
+    /// The folder of its crossings' recordings (with the plan's `recordings`).
+    pub recordings: Option<PathBuf>,
+    /// Their size, bytes.
+    pub recording_bytes: u64,
     pub crossings: usize,
     /// Reports stored (a crossing already in the store is not stored again).
     pub stored: usize,
@@ -195,6 +205,8 @@ pub struct FleetRun {
     pub crossings: usize,
     pub stored: usize,
     pub with_indicator: usize,
+    /// Bytes of all the recordings written (0 without the plan's `recordings`).
+    pub recording_bytes: u64,
     pub seconds: f64,
     pub threads: usize,
 }
@@ -333,6 +345,7 @@ pub fn simulate(plan: &FleetPlan, out: &Path) -> Result<FleetRun> {
         crossings: trailers.iter().map(|t| t.crossings).sum(),
         stored: trailers.iter().map(|t| t.stored).sum(),
         with_indicator: trailers.iter().map(|t| t.with_indicator).sum(),
+        recording_bytes: trailers.iter().map(|t| t.recording_bytes).sum(),
         bridges,
         trailers,
         seconds: start.elapsed().as_secs_f64(),
@@ -368,6 +381,11 @@ fn simulate_trailer(
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let store_path = dir.join("results.sqlite");
     let mut store = Store::open(&store_path)?;
+    let recordings = plan.recordings.then(|| dir.join("recordings"));
+    if let Some(r) = &recordings {
+        std::fs::create_dir_all(r).with_context(|| format!("creating {}", r.display()))?;
+    }
+    let mut recording_bytes = 0;
     let route = plan.route_of(i);
     // What the owner configured: each bridge as the registry has it, the type's data sheet.
     let designs: Vec<ShippedDesign> = route
@@ -407,6 +425,17 @@ fn simulate_trailer(
             sc.motion = SpeedProfile::constant(speed);
             sc.noise.seed = Some(noise_seed);
             let crossing = sc.simulate_with(&deck, &v, &roads[k]).with_context(what)?;
+            if let Some(r) = &recordings {
+                let path = r.join(format!("{t_ns}.mcap"));
+                recording_bytes += crate::recording::write_recording(
+                    &path,
+                    &crossing,
+                    &designs[j],
+                    gnss_error_m,
+                    t_ns,
+                )
+                .with_context(what)?;
+            }
             let mut report = shipped::analyze_at(&crossing, &designs[j], gnss_error_m, t_ns)
                 .with_context(what)?;
             report.truth = Some(Truth {
@@ -438,6 +467,8 @@ fn simulate_trailer(
         payload_factor,
         route: route.iter().map(|&k| bridges[k].id.clone()).collect(),
         store: store_path,
+        recordings,
+        recording_bytes,
         crossings,
         stored,
         with_indicator,

@@ -7,6 +7,7 @@
 //! | [`paper`] | `driveby study paper`: the paper's experiments, figures and a claim-by-claim report |
 //! | [`detection`] | `driveby study detection`: how many crossings it takes to detect a damping change |
 //! | [`fleet`] | `driveby fleet simulate`: a fleet's trailers' results stores, crossing by crossing |
+//! | [`recording`] | a simulated crossing as the daemon records it, for the uplink's raw windows |
 //! | [`plot_style`] | the bundled font and series colours of every PNG |
 //! | [`shipped`] | the processor's own analysis on a simulated crossing: every "as shipped" number |
 //! | [`rng`] | keyed seeds: every random draw from the identity of what it is for |
@@ -18,6 +19,7 @@ pub mod detection;
 pub mod fleet;
 pub mod paper;
 pub mod plot_style;
+pub mod recording;
 pub mod rng;
 pub mod shipped;
 pub mod template;

@@ -23,9 +23,9 @@ use driveby_wire::config::{
 /// Stream time of the crossing's first sample, ns (any value past the processor's margins).
 pub const T0_NS: u64 = 1_000_000_000;
 /// Samples per acquisition batch.
-const BATCH_SAMPLES: usize = 64;
+pub(crate) const BATCH_SAMPLES: usize = 64;
 /// Interval of the speed samples, samples of the crossing (10 Hz at 1 kHz).
-const SPEED_EVERY: usize = 100;
+pub(crate) const SPEED_EVERY: usize = 100;
 
 /// How long a simulated record must run on after the last sensor axle leaves the deck for the
 /// processor to see the crossing as it would on the road: its analysis window's margin after
@@ -69,7 +69,7 @@ impl ShippedDesign {
     }
 
     /// The sensor axles' indices (0 = the first axle) in the crossing.
-    fn sensor_indices(&self) -> Result<[usize; 2]> {
+    pub(crate) fn sensor_indices(&self) -> Result<[usize; 2]> {
         let v = self
             .trailer
             .vehicle
@@ -120,7 +120,7 @@ pub fn vehicle_config(v: &VehicleModel) -> Result<VehicleConfig> {
 }
 
 /// The stream time of crossing sample `k`, ns, for a record starting at `t0_ns`.
-fn t_ns(c: &Crossing, t0_ns: u64, k: usize) -> u64 {
+pub(crate) fn sample_t_ns(c: &Crossing, t0_ns: u64, k: usize) -> u64 {
     t0_ns + (c.t_s[k] * 1e9).round() as u64
 }
 
@@ -226,11 +226,11 @@ pub fn analyze_axles_at(
     let mut speed = SpeedTrack::new(keep_s);
     for k in (0..n).step_by(BATCH_SAMPLES) {
         let end = (k + BATCH_SAMPLES).min(n);
-        front.push(t_ns(c, t0_ns, k), fs_hz, &front_mps2[k..end]);
-        rear.push(t_ns(c, t0_ns, k), fs_hz, &rear_mps2[k..end]);
+        front.push(sample_t_ns(c, t0_ns, k), fs_hz, &front_mps2[k..end]);
+        rear.push(sample_t_ns(c, t0_ns, k), fs_hz, &rear_mps2[k..end]);
     }
     for k in (SPEED_EVERY / 2..n).step_by(SPEED_EVERY) {
-        speed.push(t_ns(c, t0_ns, k), c.speed_mps[k]);
+        speed.push(sample_t_ns(c, t0_ns, k), c.speed_mps[k]);
     }
     let (w0, w1) = window_ns(&ev, &design.analysis);
     let front = front.extract(w0, w1);

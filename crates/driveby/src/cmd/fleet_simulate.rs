@@ -1,6 +1,8 @@
 //! `driveby fleet simulate`: a simulated fleet's trailer results stores (driveby_study::fleet),
 //! K trailers over M bridges for D days, some bridges with a damping step, for real uplinks to
-//! send to the back office. Prints the bridges and trailers it made; progress on stderr.
+//! send to the back office; with --recordings each crossing also as the daemon's recording
+//! (OUT/<trailer>/recordings/), from which the trailer's uplink cuts its raw windows. Prints the
+//! bridges and trailers it made; progress on stderr.
 
 use std::path::PathBuf;
 
@@ -49,6 +51,11 @@ pub struct SimulateArgs {
     /// Worker threads; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Also write each crossing as the acquisition daemon records it, into
+    /// OUT/<trailer>/recordings/ (point the trailer's uplink `recordings` there to send raw
+    /// windows; about 45 kB a crossing).
+    #[arg(long)]
+    pub recordings: bool,
     /// Output folder: OUT/<trailer>/results.sqlite and OUT/fleet.json.
     #[arg(long)]
     pub out: PathBuf,
@@ -68,6 +75,7 @@ pub fn plan(a: &SimulateArgs) -> Result<FleetPlan> {
     plan.damping_percent = a.damping;
     plan.damaged_percent = a.damaged_damping;
     plan.seed = a.seed;
+    plan.recordings = a.recordings;
     if let Some(s) = a.start {
         plan.start_ns = s
             .checked_mul(1_000_000_000)
@@ -115,6 +123,13 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             t.with_indicator,
             t.store.display()
         )?;
+        if let Some(r) = &t.recordings {
+            outln!(
+                "      recordings {} ({} bytes)",
+                r.display(),
+                t.recording_bytes
+            )?;
+        }
     }
     Ok(())
 }

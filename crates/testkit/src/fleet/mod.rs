@@ -1,12 +1,13 @@
 //! Real servers for the fleet's and the dashboard's tests (feature `fleet`): a 3-node NATS
 //! JetStream cluster ([`nats`]) and a throwaway PostgreSQL cluster ([`postgres`]), each on free
 //! loopback ports in its own temporary directory and stopped when its guard drops; trailer
-//! results stores filled with real crossing reports ([`reports`]); and the small tools they
-//! share: temporary directories, free ports, waiting for a condition.
+//! results stores filled with real crossing reports ([`reports`]); raw-window excerpts checked
+//! with python `mcap` ([`windows`]); and the small tools they share: temporary directories, free ports, waiting for a condition.
 
 pub mod nats;
 pub mod postgres;
 pub mod reports;
+pub mod windows;
 
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};

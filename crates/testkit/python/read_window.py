@@ -1,10 +1,11 @@
 """Checks a raw-window excerpt with the python `mcap` package, independently of the Rust
-reader and writer: argv = excerpt, original recording, window start ns, window end ns.
+reader and writer (driveby_testkit::fleet::windows runs it): argv = excerpt, original
+recording, window start ns, window end ns.
 Prints one JSON object: the excerpt's topics and counts, the axles of its decoded
 /trailer/accel messages (mcap-protobuf-support, from the FileDescriptorSet in the file), its
 log-time range, its report (parsed with `json`), whether every recorded message of the kept
 topics within the window in the original is in the excerpt byte for byte and nothing else,
-and the schema names of its channels. Used by tests/windows.rs."""
+and the schema names of its channels."""
 
 import json
 import sys
