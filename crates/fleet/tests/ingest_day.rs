@@ -7,7 +7,8 @@
 //! evaluated while the day is stored, and the day's evaluation of every bridge on all its
 //! crossings is started once it is stored (each bridge's last evaluation moved back a day, as
 //! the next day would find it). It also measures what sizing needs: bytes per report in the
-//! stream and per row in PostgreSQL. A measurement, not a pass/fail check of speed (it does
+//! stream and per row in PostgreSQL, and where each run's CPU time went (the workers,
+//! PostgreSQL, NATS, the machine idle). A measurement, not a pass/fail check of speed (it does
 //! check that every report is stored once and evaluated):
 //! `cargo test -p driveby-fleet --release --test ingest_day -- --ignored --nocapture`
 //! (`DRIVEBY_DAY_REPORTS=N` for a smaller day; `DRIVEBY_DAY_EVALUATE_EVERY_S=0` evaluates
@@ -158,6 +159,7 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
             .map(|_| Arc::new(IngestStats::default()))
             .collect();
         let load_before = load_average();
+        let cpu_before = common::cpu::sample();
         let t = Instant::now();
         // Each worker on its own thread and runtime, as separate processes would be.
         let threads: Vec<_> = stats
@@ -200,6 +202,7 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
             tokio::time::sleep(Duration::from_millis(500)).await;
         }
         let s = t.elapsed().as_secs_f64();
+        let cpu = common::cpu::sample().since(&cpu_before);
         let load_after = load_average();
         stop_tx.send(true).expect("stop");
         let per: Vec<(u64, [f64; 4])> = threads
@@ -221,6 +224,7 @@ async fn a_day_of_ten_thousand_trailers_through_one_and_two_workers() {
                 .map(|&n| (100 * n) / reports as u64)
                 .collect::<Vec<_>>(),
         );
+        println!("  {cpu}");
         for (i, (_, [f, st, a, e])) in per.iter().enumerate() {
             println!(
                 "  worker {i}: fetching and decoding {f:.1} s, storing {st:.1} s, acknowledging \

@@ -545,6 +545,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
             .map(|_| Arc::new(IngestStats::default()))
             .collect();
         let load_before = load_average();
+        let cpu_before = common::cpu::sample();
         let t = Instant::now();
         let threads: Vec<_> = stats
             .iter()
@@ -572,6 +573,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
             tokio::time::sleep(Duration::from_millis(250)).await;
         }
         let s = t.elapsed().as_secs_f64();
+        let cpu = common::cpu::sample().since(&cpu_before);
         // A worker counts a batch just after its commit, which the table may show first.
         wait_for("the workers to count their commits", LIMIT, || async {
             (stats.iter().map(|s| s.stored()).sum::<u64>() >= n_backlog as u64).then_some(())
@@ -593,6 +595,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
             n_backlog as f64 / s,
             load_average()
         );
+        println!("  {cpu}");
         let sizes = pg_db
             .query_one(
                 "SELECT pg_total_relation_size('crossings'), pg_database_size(current_database())",
