@@ -1,7 +1,7 @@
 //! `driveby fleet simulate` as a user runs it: one results store per trailer with every
 //! simulated crossing in it (read back with the processor's store code), the same stores again
-//! for the same seed on another number of threads, the damaged bridge's truth from its day on,
-//! and usage errors for a fleet that cannot be made.
+//! for the same seed on another number of threads and without the recordings (one a crossing),
+//! the damaged bridge's truth from its day on, and usage errors for a fleet that cannot be made.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -45,11 +45,12 @@ fn stores(out: &Path, trailers: &[&str]) -> BTreeMap<(String, String, u64), Stri
 fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
     let trailers = ["sim-trailer-0000", "sim-trailer-0001", "sim-trailer-0002"];
     let mut runs = Vec::new();
-    // On two threads and on one: each trailer's draws are its own, whatever runs beside it.
+    // On two threads with recordings and on one without: each trailer's draws are its own,
+    // whatever runs beside it, and writing recordings draws nothing.
     for (k, jobs) in ["2", "1"].into_iter().enumerate() {
         let out = temp(&format!("same{k}"));
         let o = out.to_str().expect("utf-8 path");
-        let (code, stdout, err) = driveby(&[
+        let mut args = vec![
             "fleet",
             "simulate",
             "--trailers",
@@ -70,7 +71,11 @@ fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
             jobs,
             "--out",
             o,
-        ]);
+        ];
+        if k == 0 {
+            args.push("--recordings");
+        }
+        let (code, stdout, err) = driveby(&args);
         assert_eq!(code, Some(0), "{err}");
         assert!(
             stdout.starts_with("3 trailers, 2 bridges, 3 days: 18 crossings stored"),
@@ -90,6 +95,12 @@ fn a_small_fleet_is_stored_per_trailer_and_again_the_same() {
         )
         .expect("json");
         assert_eq!(fleet["stored"], 18);
+        for t in &trailers {
+            let dir = out.join(t).join("recordings");
+            let n = std::fs::read_dir(&dir).map_or(0, |d| d.count());
+            assert_eq!(n, if k == 0 { 6 } else { 0 }, "{}", dir.display());
+        }
+        assert_eq!(stdout.contains("recordings "), k == 0, "{stdout}");
         runs.push(got);
         let _ = std::fs::remove_dir_all(&out);
     }
