@@ -156,6 +156,33 @@ if [ "$got" != "$expected" ]; then
 fi
 echo "==> all $expected reports arrived, once each"
 
+# Simulated trailers also send each crossing's raw window (after its report): wait for them.
+if [ -n "${SIM:-}" ]; then
+    windows() { python3 - "${trailers[@]/#/$dir/}" <<'PY'
+import sqlite3, sys
+n = 0
+for t in sys.argv[1:]:
+    try:
+        db = sqlite3.connect(f"file:{t}.uplink.sqlite?mode=ro", uri=True)
+        n += db.execute("select count(*) from windows where outcome = 'sent'").fetchone()[0]
+    except sqlite3.Error:
+        pass
+print(n)
+PY
+    }
+    for _ in $(seq 1 600); do
+        [ "$(windows)" = "$expected" ] && break
+        sleep 0.1
+    done
+    sent="$(windows)"
+    if [ "$sent" != "$expected" ]; then
+        echo "local-fleet.sh: $sent of $expected raw windows stored; logs in $dir" >&2
+        KEEP=1
+        exit 1
+    fi
+    echo "==> all $expected raw windows stored in the trailers' buckets"
+fi
+
 # The dashboard on this fleet: an engineer account with a fresh password, the server on
 # loopback, kept until Ctrl-C (the EXIT trap stops it with the rest).
 if [ "${WEB:-0}" = 1 ]; then

@@ -53,7 +53,7 @@ pub struct SimulateArgs {
     pub jobs: usize,
     /// Also write each crossing as the acquisition daemon records it, into
     /// OUT/<trailer>/recordings/ (point the trailer's uplink `recordings` there to send raw
-    /// windows; about 45 kB a crossing).
+    /// windows; about 145 kB a crossing).
     #[arg(long)]
     pub recordings: bool,
     /// Output folder: OUT/<trailer>/results.sqlite and OUT/fleet.json.
