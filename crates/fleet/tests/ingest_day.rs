@@ -19,6 +19,7 @@ mod common;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::bench::{load_average, progress};
 use common::{FLEET, NatsCluster, Postgres, User, real_report, wait_for};
 use driveby_fleet::config::FleetConfig;
 use driveby_fleet::envelope::{ReportEnvelope, SCHEMA};
@@ -49,31 +50,6 @@ fn envelope(t: usize, k: usize) -> ReportEnvelope {
         source_row: k as i64 + 1,
         report: serde_json::value::RawValue::from_string(json).expect("a report is JSON"),
     }
-}
-
-/// The 1-minute load average (Linux), to say what else ran beside a measurement.
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
-        .unwrap_or_else(|| "unknown".into())
-}
-
-/// Rows stored, the crossings the bridges' latest evaluations count, and the bridges queued.
-async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
-    let row = pg
-        .query_one(
-            // Counted by the crossings' own trigger (migration 0012), not by scanning them:
-            // a poll that counted 200 000 rows four times a second would load the server
-            // it measures.
-            "SELECT (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_summary),
-                    (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_states),
-                    (SELECT count(*) FROM evaluation_queue)",
-            &[],
-        )
-        .await;
-    row.map(|r| (r.get(0), r.get(1), r.get(2)))
-        .unwrap_or((0, 0, 0))
 }
 
 #[tokio::test]

@@ -12,8 +12,9 @@ mod common;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
+use common::bench::{quantile, unix_now_s};
 use common::{FLEET, NatsCluster, Postgres, TempDir, User, fill_store, wait_for};
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
 use driveby_fleet::ingest::{IngestStats, run_worker};
@@ -22,19 +23,6 @@ use tokio::sync::watch;
 
 const TRAILERS: usize = 4;
 const PER_TRAILER: usize = 50;
-
-fn now_s() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .expect("the clock is past 1970")
-        .as_secs_f64()
-}
-
-/// The q-quantile (nearest rank) of sorted `v`.
-fn quantile(v: &[f64], q: f64) -> f64 {
-    let i = ((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1;
-    v[i]
-}
 
 #[tokio::test]
 #[ignore = "a measurement: run by hand with --release --nocapture"]
@@ -90,7 +78,7 @@ async fn a_report_from_the_trailer_store_to_its_postgres_row() {
     for k in 0..PER_TRAILER {
         for (i, t) in names.iter().enumerate() {
             let ids = fill_store(&store(t), i, k, 1);
-            let at = now_s();
+            let at = unix_now_s();
             for (b, te) in ids {
                 stored_at.insert((t.clone(), b, te as i64), at);
             }

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::bench::{load_average, progress, quantile, unix_now_s};
 use common::{FLEET, NatsCluster, Postgres, TempDir, User, fleet_rows, uplink_config, wait_for};
 use driveby_fleet::config::FleetConfig;
 use driveby_fleet::ingest::{IngestStats, run_worker};
@@ -326,39 +327,6 @@ fn env_or(name: &str, default: usize) -> usize {
         .unwrap_or(default)
 }
 
-/// The 1-minute load average (Linux), to say what else ran beside a measurement.
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
-        .unwrap_or_else(|| "unknown".into())
-}
-
-fn ns_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
-    sorted.get(i).copied().unwrap_or(f64::NAN)
-}
-
-/// Rows stored, crossings the bridges' latest evaluations count, bridges queued.
-async fn progress(pg: &tokio_postgres::Client) -> (i64, i64, i64) {
-    pg.query_one(
-        "SELECT (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_summary),
-                (SELECT coalesce(sum(n_crossings), 0)::int8 FROM bridge_states),
-                (SELECT count(*) FROM evaluation_queue)",
-        &[],
-    )
-    .await
-    .map(|r| (r.get(0), r.get(1), r.get(2)))
-    .unwrap_or((0, 0, 0))
-}
-
 /// A large simulated fleet through real uplinks: `DRIVEBY_SIMFLEET_TRAILERS` (500) trailers over
 /// `DRIVEBY_SIMFLEET_BRIDGES` (25) bridges, `DRIVEBY_SIMFLEET_ROUTE` (4) a day each, for
 /// `DRIVEBY_SIMFLEET_DAYS` (5) days,
@@ -636,7 +604,7 @@ async fn bench_a_large_simulated_fleet_through_uplinks_and_workers() {
             tick.tick().await;
             let s = stores.get_mut(t).expect("the trailer's store");
             assert!(s.insert_if_new(r).expect("insert").is_some());
-            inserted.insert((t.clone(), r.bridge_id.clone(), r.t_enter_ns), ns_now());
+            inserted.insert((t.clone(), r.bridge_id.clone(), r.t_enter_ns), unix_now_s());
         }
     }
     let total = n_backlog + live.len() as i64;

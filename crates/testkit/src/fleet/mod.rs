@@ -2,9 +2,11 @@
 //! JetStream cluster ([`nats`]) and a throwaway PostgreSQL cluster ([`postgres`]), each on free
 //! loopback ports in its own temporary directory and stopped when its guard drops; trailer
 //! results stores filled with real crossing reports ([`reports`]); raw-window excerpts checked
-//! with python `mcap` ([`windows`]); where a bench's CPU time goes ([`cpu`]); and the small
-//! tools they share: temporary directories, free ports, waiting for a condition.
+//! with python `mcap` ([`windows`]); where a bench's CPU time goes ([`cpu`]) and the figures
+//! the benches share ([`bench`]); and the small tools they share: temporary directories, free
+//! ports, waiting for a condition.
 
+pub mod bench;
 pub mod cpu;
 pub mod nats;
 pub mod postgres;
