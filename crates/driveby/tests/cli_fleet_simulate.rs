@@ -152,3 +152,111 @@ fn a_fleet_that_cannot_be_made_is_a_usage_error() {
     }
     assert!(!out.exists(), "nothing written for a refused fleet");
 }
+
+/// `a` and `b` agree: the same keys, strings and flags, and numbers to 1e-9 relative (the
+/// recording's own float rounding), except `skip` keys at the top level. Returns the first
+/// difference's path.
+fn agree(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+    skip: &[&str],
+) -> Result<(), String> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = format!("{path}.{k}");
+                if skip.contains(&p.as_str()) {
+                    continue;
+                }
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => agree(u, v, &p, skip)?,
+                    _ => return Err(format!("{p}: in one report only")),
+                }
+            }
+            Ok(())
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .try_for_each(|(i, (u, v))| agree(u, v, &format!("{path}[{i}]"), skip)),
+        (Value::Number(x), Value::Number(y)) => {
+            let (u, v) = (
+                x.as_f64().unwrap_or(f64::NAN),
+                y.as_f64().unwrap_or(f64::NAN),
+            );
+            if (u - v).abs() <= 1e-9 * u.abs().max(v.abs()) + 1e-12 {
+                Ok(())
+            } else {
+                Err(format!("{path}: {u} against {v}"))
+            }
+        }
+        _ if a == b => Ok(()),
+        _ => Err(format!("{path}: {a} against {b}")),
+    }
+}
+
+#[test]
+fn each_trailers_recordings_analyse_to_the_reports_it_stored() {
+    let out = temp("analyze");
+    let o = out.to_str().expect("utf-8 path");
+    let (code, _, err) = driveby(&[
+        "fleet",
+        "simulate",
+        "--trailers",
+        "2",
+        "--bridges",
+        "3",
+        "--route",
+        "2",
+        "--days",
+        "3",
+        "--recordings",
+        "--out",
+        o,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    for t in ["sim-trailer-0000", "sim-trailer-0001"] {
+        let dir = out.join(t);
+        let mut files: Vec<String> = std::fs::read_dir(dir.join("recordings"))
+            .expect("recordings")
+            .map(|e| e.expect("entry").path().to_string_lossy().into_owned())
+            .collect();
+        files.sort();
+        let (bridges, trailer) = (dir.join("bridges.toml"), dir.join("trailer.toml"));
+        let mut args = vec!["analyze", "--json", "--psd"];
+        args.extend(["--bridges", bridges.to_str().expect("utf-8")]);
+        args.extend(["--trailer", trailer.to_str().expect("utf-8")]);
+        args.extend(files.iter().map(String::as_str));
+        let (code, stdout, err) = driveby(&args);
+        assert_eq!(code, Some(0), "{err}");
+        let analysed: Vec<serde_json::Value> = stdout
+            .lines()
+            .map(|l| serde_json::from_str(l).expect("a report"))
+            .collect();
+        let store = Store::open(dir.join("results.sqlite")).expect("store");
+        assert_eq!(analysed.len() as i64, store.count().expect("count"), "{t}");
+        assert_eq!(analysed.len(), 6, "{t}: 2 bridges x 3 days");
+        for (id, a) in (1..).zip(&analysed) {
+            let stored = store.report(id).expect("read").expect("row");
+            let b: serde_json::Value =
+                serde_json::from_str(&stored.to_json().expect("json")).expect("json");
+            // Analysed from the recording, a report names its file (and the truth it would
+            // have read from /sim/truth) and counts the GNSS fixes it read; the simulation's
+            // carries its truth and placed the window without fixes.
+            let skip = [".file", ".truth_damping", ".truth", ".quality.gnss"];
+            if let Err(d) = agree(a, &b, "", &skip) {
+                panic!("{t} crossing {id}: {d}");
+            }
+            assert!(
+                a["quality"]["gnss"]["fixes"].as_u64() > Some(5),
+                "{t} crossing {id}: the window was found from the recorded fixes: {}",
+                a["quality"]
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

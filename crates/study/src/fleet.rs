@@ -11,10 +11,12 @@
 //! roads, the registry's annual-mean first frequency); each bridge has one road, which every
 //! trailer crossing it drives, and one weather per day (its frequency factor), which every
 //! crossing of that day sees. Each trailer drives a fixed route of `route` bridges once a day,
-//! leaving at its own time of day, at a speed of its own per crossing. With `recordings`, each
+//! leaving at its own time of day, at a speed of its own per crossing. The bridges stand in a row
+//! along the equator, [`BRIDGE_SPACING_DEG`] of longitude apart. With `recordings`, each
 //! crossing is also written as the acquisition daemon records it
 //! (`<out>/<trailer>/recordings/`, [`crate::recording`]), so the trailer's uplink cuts and sends
-//! its raw window as a real trailer's does.
+//! its raw window as a real trailer's does, with the trailer's `bridges.toml` and `trailer.toml`
+//! beside them, so `driveby analyze` reads them again as its processor would.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -27,7 +29,9 @@ use driveby_vbi::{
     DampingModel, IsoSynthesis, RoadClass, RoadProfile, Scenario, SpeedProfile, VehicleModel,
     VehiclePreset,
 };
-use driveby_wire::config::{AnalysisConfig, BaselineConfig, TrailerResonances};
+use driveby_wire::config::{
+    AnalysisConfig, BaselineConfig, BridgeEntry, BridgesConfig, LatLon, TrailerResonances,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -42,6 +46,8 @@ const KEY_TRAILER: u64 = 0xf1ee_77a1;
 const KEY_WEATHER: u64 = 0xf1ee_73e7;
 const KEY_TRIP: u64 = 0xf1ee_7c05;
 const DAY_NS: u64 = 86_400_000_000_000;
+/// Longitude between neighbouring bridges, degrees (1.1 km on the equator).
+pub const BRIDGE_SPACING_DEG: f64 = 0.01;
 /// The vehicle types of the fleet, in turn: the two presets with a sensor pair.
 const TYPES: [VehiclePreset; 2] = [VehiclePreset::TruckTrailer, VehiclePreset::QuarterPair];
 
@@ -172,6 +178,8 @@ pub struct FleetBridge {
     /// The registry's first frequency (the annual-mean intact bridge), Hz.
     pub f1_hz: f64,
     pub road_seed: u64,
+    /// Where its deck starts (it runs north from there).
+    pub deck_start: LatLon,
     /// From this day on its damping is the plan's `damaged_percent` (None: never).
     pub damaged_from_day: Option<usize>,
 }
@@ -236,6 +244,32 @@ fn unit(plan: &FleetPlan, base: &VehicleModel, i: usize) -> (VehicleModel, f64) 
     (v, payload)
 }
 
+/// Bridge `k`'s entry moved to its own place, `k` spacings east of the first.
+fn placed(entry: &BridgeEntry, k: usize) -> BridgeEntry {
+    let mut e = entry.clone();
+    let east = k as f64 * BRIDGE_SPACING_DEG;
+    e.deck_start.lon_deg += east;
+    e.deck_end.lon_deg += east;
+    e
+}
+
+/// Writes what a trailer's processor reads beside its recordings: `bridges.toml` with the
+/// bridges of its route and `trailer.toml`, as its owner configured them.
+fn write_configs(dir: &Path, designs: &[ShippedDesign]) -> Result<()> {
+    let bridges = BridgesConfig {
+        bridges: designs.iter().map(|d| d.bridge.clone()).collect(),
+    };
+    let trailer = &designs.first().context("a route of no bridge")?.trailer;
+    for (name, text) in [
+        ("bridges.toml", toml::to_string(&bridges)?),
+        ("trailer.toml", toml::to_string(trailer)?),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
 /// A progress bar on a terminal; elsewhere a line now and then.
 fn progress(len: usize) -> ProgressBar {
     if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
@@ -295,6 +329,7 @@ pub fn simulate(plan: &FleetPlan, out: &Path) -> Result<FleetRun> {
             span_m,
             f1_hz: registry_f1_hz(span_m)?,
             road_seed,
+            deck_start: placed(&shipped::bridge_entry("", span_m, 1.0), k).deck_start,
             damaged_from_day: (k < plan.damaged).then_some(plan.from_day),
         });
     }
@@ -392,9 +427,14 @@ fn simulate_trailer(
         .iter()
         .map(|&k| {
             let b = &bridges[k];
-            ShippedDesign::for_vehicle(&b.id, b.span_m, b.f1_hz, nominal, *resonances)
+            let mut d = ShippedDesign::for_vehicle(&b.id, b.span_m, b.f1_hz, nominal, *resonances)?;
+            d.bridge = placed(&d.bridge, k);
+            Ok(d)
         })
         .collect::<Result<_>>()?;
+    if recordings.is_some() {
+        write_configs(&dir, &designs)?;
+    }
     let vehicle_cfg = designs.first().and_then(|d| d.trailer.vehicle.clone());
     let mut baselines = Baselines::new(BaselineConfig::default(), vehicle_cfg);
     let var = &plan.variation;

@@ -1,7 +1,8 @@
 //! `driveby fleet simulate`: a simulated fleet's trailer results stores (driveby_study::fleet),
 //! K trailers over M bridges for D days, some bridges with a damping step, for real uplinks to
 //! send to the back office; with --recordings each crossing also as the daemon's recording
-//! (OUT/<trailer>/recordings/), from which the trailer's uplink cuts its raw windows. Prints the
+//! (OUT/<trailer>/recordings/, beside the trailer's bridges.toml and trailer.toml), from which
+//! the trailer's uplink cuts its raw windows. Prints the
 //! bridges and trailers it made; progress on stderr.
 
 use std::path::PathBuf;
@@ -53,7 +54,8 @@ pub struct SimulateArgs {
     pub jobs: usize,
     /// Also write each crossing as the acquisition daemon records it, into
     /// OUT/<trailer>/recordings/ (point the trailer's uplink `recordings` there to send raw
-    /// windows; about 145 kB a crossing).
+    /// windows; about 145 kB a crossing), with the trailer's bridges.toml and trailer.toml for
+    /// `driveby analyze`.
     #[arg(long)]
     pub recordings: bool,
     /// Output folder: OUT/<trailer>/results.sqlite and OUT/fleet.json.
