@@ -154,8 +154,8 @@ fn a_fleet_that_cannot_be_made_is_a_usage_error() {
 }
 
 /// `a` and `b` agree: the same keys, strings and flags, and numbers to 1e-9 relative (the
-/// recording's own float rounding), except `skip` keys at the top level. Returns the first
-/// difference's path.
+/// recording's own float rounding), except the keys whose paths (`.quality.gnss`) are in
+/// `skip`. Returns the first difference, by its path.
 fn agree(
     a: &serde_json::Value,
     b: &serde_json::Value,

@@ -19,13 +19,13 @@ use common::{FLEET, NatsCluster, Postgres, TempDir, User, fleet_rows, uplink_con
 use driveby_fleet::config::FleetConfig;
 use driveby_fleet::ingest::{IngestStats, run_worker};
 use driveby_fleet::statistic::StatConfig;
-use driveby_fleet::subjects::{window_bucket, window_object};
+use driveby_fleet::subjects::window_bucket;
 use driveby_fleet::uplink::Uplink;
 use driveby_fleet::uplink::state::State;
 use driveby_fleet::uplink::window::window_of;
 use driveby_process::store::Store;
 use driveby_study::fleet::{FleetPlan, FleetRun, simulate_on};
-use tokio::io::AsyncReadExt;
+use driveby_testkit::fleet::windows::{check_excerpt, fetch_window};
 use tokio::sync::watch;
 
 const LIMIT: Duration = Duration::from_secs(60);
@@ -295,19 +295,10 @@ async fn check_a_window(run: &FleetRun, cfg: &FleetConfig) {
         .await
         .expect("connect");
     let js = async_nats::jetstream::new(client);
-    let bucket = js
-        .get_object_store(window_bucket(FLEET, &t.id))
-        .await
-        .expect("the trailer's bucket");
-    let mut object = bucket
-        .get(window_object(&report.bridge_id, report.t_enter_ns))
-        .await
-        .expect("the window by crossing identity");
-    let mut bytes = Vec::new();
-    object.read_to_end(&mut bytes).await.expect("read window");
+    let bytes = fetch_window(&js, &t.id, &report.bridge_id, report.t_enter_ns).await;
     let excerpt = recordings.with_file_name("excerpt.mcap");
     std::fs::write(&excerpt, &bytes).expect("write excerpt");
-    let v = driveby_testkit::fleet::windows::check_excerpt(&excerpt, &files[0], &report);
+    let v = check_excerpt(&excerpt, &files[0], &report);
     let counts = v["counts"].as_object().expect("counts");
     let (start, end) = window_of(&report);
     // The window is most of the record: 64-sample batches of both axles over it.

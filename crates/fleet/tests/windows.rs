@@ -13,16 +13,15 @@ use std::time::{Duration, Instant};
 use common::{FLEET, NatsCluster, Postgres, TempDir, User, fill_store, real_report, wait_for};
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
 use driveby_fleet::ingest::{IngestStats, ensure_stream, run_worker};
-use driveby_fleet::subjects::{window_bucket, window_object};
+use driveby_fleet::subjects::window_bucket;
 use driveby_fleet::uplink::{Round, Uplink};
 use driveby_process::store::Store;
-use driveby_testkit::fleet::windows::check_excerpt;
+use driveby_testkit::fleet::windows::{check_excerpt, fetch_window};
 use driveby_testkit::{Msg, Run, T0_NS, demo_bridge, simulate, streams};
 use driveby_wire::axle::Axle;
 use driveby_wire::config::TrailerConfig;
 use driveby_wire::mcap_write::{RecordingWriter, WriterOptions};
 use driveby_wire::topics::{self, AcquireHealthMsg, NodeHealthMsg};
-use tokio::io::AsyncReadExt;
 
 const LIMIT: Duration = Duration::from_secs(40);
 
@@ -161,16 +160,7 @@ async fn a_crossings_raw_window_reaches_its_trailers_bucket_and_python_mcap_read
     assert_eq!(up.sent().expect("sent"), 1, "the report went first");
 
     // The back office finds it by the crossing's identity, in the trailer's bucket.
-    let bucket = js
-        .get_object_store(window_bucket(FLEET, "ta"))
-        .await
-        .expect("the trailer's bucket");
-    let mut object = bucket
-        .get(window_object(&report.bridge_id, report.t_enter_ns))
-        .await
-        .expect("the window by crossing identity");
-    let mut bytes = Vec::new();
-    object.read_to_end(&mut bytes).await.expect("read window");
+    let bytes = fetch_window(&js, "ta", &report.bridge_id, report.t_enter_ns).await;
     // Sizes for BENCHMARKS.md: the excerpt is what crosses the link; the bucket's stream holds
     // it in chunks with their headers and the object's metadata, per replica.
     let on_disk = js

@@ -244,12 +244,25 @@ fn unit(plan: &FleetPlan, base: &VehicleModel, i: usize) -> (VehicleModel, f64) 
     (v, payload)
 }
 
-/// Bridge `k`'s entry moved to its own place, `k` spacings east of the first.
-fn placed(entry: &BridgeEntry, k: usize) -> BridgeEntry {
+/// Where bridge `k`'s deck starts: `k` spacings east of the first, on the equator.
+fn deck_start(k: usize) -> LatLon {
+    LatLon {
+        lat_deg: 0.0,
+        lon_deg: k as f64 * BRIDGE_SPACING_DEG,
+    }
+}
+
+/// `entry` moved, its shape kept, so that its deck starts at `start`.
+fn placed(entry: &BridgeEntry, start: LatLon) -> BridgeEntry {
     let mut e = entry.clone();
-    let east = k as f64 * BRIDGE_SPACING_DEG;
-    e.deck_start.lon_deg += east;
-    e.deck_end.lon_deg += east;
+    let (north, east) = (
+        start.lat_deg - e.deck_start.lat_deg,
+        start.lon_deg - e.deck_start.lon_deg,
+    );
+    for p in [&mut e.deck_start, &mut e.deck_end] {
+        p.lat_deg += north;
+        p.lon_deg += east;
+    }
     e
 }
 
@@ -329,7 +342,7 @@ pub fn simulate(plan: &FleetPlan, out: &Path) -> Result<FleetRun> {
             span_m,
             f1_hz: registry_f1_hz(span_m)?,
             road_seed,
-            deck_start: placed(&shipped::bridge_entry("", span_m, 1.0), k).deck_start,
+            deck_start: deck_start(k),
             damaged_from_day: (k < plan.damaged).then_some(plan.from_day),
         });
     }
@@ -428,7 +441,7 @@ fn simulate_trailer(
         .map(|&k| {
             let b = &bridges[k];
             let mut d = ShippedDesign::for_vehicle(&b.id, b.span_m, b.f1_hz, nominal, *resonances)?;
-            d.bridge = placed(&d.bridge, k);
+            d.bridge = placed(&d.bridge, b.deck_start);
             Ok(d)
         })
         .collect::<Result<_>>()?;

@@ -52,7 +52,11 @@ pub fn write_recording(
         (Axle::Front, node(Axle::Front)?, &front.accel_mps2),
         (Axle::Rear, node(Axle::Rear)?, &rear.accel_mps2),
     ];
-    let sensor_offset_m = c.axle_offsets_m.get(f).copied().unwrap_or(0.0);
+    let sensor_offset_m = c
+        .axle_offsets_m
+        .get(f)
+        .copied()
+        .with_context(|| format!("the crossing has no offset for axle {}", f + 1))?;
     let antenna_m = design.trailer.gnss_antenna.forward_m;
     let heading_deg = design.bridge.heading_deg();
 

@@ -2,8 +2,8 @@
 //! K trailers over M bridges for D days, some bridges with a damping step, for real uplinks to
 //! send to the back office; with --recordings each crossing also as the daemon's recording
 //! (OUT/<trailer>/recordings/, beside the trailer's bridges.toml and trailer.toml), from which
-//! the trailer's uplink cuts its raw windows. Prints the
-//! bridges and trailers it made; progress on stderr.
+//! the trailer's uplink cuts its raw windows. Prints the bridges and trailers it made;
+//! progress on stderr.
 
 use std::path::PathBuf;
 
@@ -54,7 +54,7 @@ pub struct SimulateArgs {
     pub jobs: usize,
     /// Also write each crossing as the acquisition daemon records it, into
     /// OUT/<trailer>/recordings/ (point the trailer's uplink `recordings` there to send raw
-    /// windows; about 145 kB a crossing), with the trailer's bridges.toml and trailer.toml for
+    /// windows; about 140 kB a crossing), with the trailer's bridges.toml and trailer.toml for
     /// `driveby analyze`.
     #[arg(long)]
     pub recordings: bool,

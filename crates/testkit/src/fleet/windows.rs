@@ -1,13 +1,39 @@
 //! A raw-window excerpt checked independently of the Rust reader and writer: the python `mcap`
 //! package reads it and the recording it was cut from (`python/read_window.py`, with the
 //! interpreter of `DRIVEBY_PYTHON`, see tests/setup.sh), and what every excerpt must be is
-//! asserted here.
+//! asserted here; and the window read back from its trailer's bucket as the back office reads
+//! it.
 
 use std::path::Path;
 use std::process::Command;
 
+use driveby_fleet::subjects::{window_bucket, window_object};
 use driveby_fleet::uplink::window::window_of;
 use driveby_wire::report::CrossingReport;
+use tokio::io::AsyncReadExt;
+
+use super::FLEET;
+
+/// The raw window of `trailer`'s crossing `(bridge_id, t_enter_ns)`, read from the trailer's
+/// bucket by the crossing's identity.
+pub async fn fetch_window(
+    js: &async_nats::jetstream::Context,
+    trailer: &str,
+    bridge_id: &str,
+    t_enter_ns: u64,
+) -> Vec<u8> {
+    let bucket = js
+        .get_object_store(window_bucket(FLEET, trailer))
+        .await
+        .expect("the trailer's bucket");
+    let mut object = bucket
+        .get(window_object(bridge_id, t_enter_ns))
+        .await
+        .expect("the window by crossing identity");
+    let mut bytes = Vec::new();
+    object.read_to_end(&mut bytes).await.expect("read window");
+    bytes
+}
 
 /// Reads `excerpt`, cut for `report` from `recording`, with python `mcap` and asserts: the
 /// excerpt holds both axles' `/trailer/accel`, `/vehicle/speed`, `/gnss/fix` and the report
