@@ -140,20 +140,24 @@ CONF
     echo "==> $t: $n crossings stored, uplink running"
 done
 
-# Wait (at most 60 s) for every report to reach PostgreSQL.
+# Polls the counting function $1 (at most 60 s) until it prints $expected.
+reaches_expected() {
+    for _ in $(seq 1 600); do
+        [ "$("$1")" = "$expected" ] && return 0
+        sleep 0.1
+    done
+    return 1
+}
+# Stops, saying what arrived, and keeps the folder with its logs.
+fail() { echo "local-fleet.sh: $*; logs in $dir" >&2; KEEP=1; exit 1; }
+
+# Wait for every report to reach PostgreSQL.
 count() { "$bin" fleet status --config "$dir/fleet.toml" --json 2>/dev/null |
     python3 -c 'import json,sys; print(json.load(sys.stdin)["crossings"])' 2>/dev/null || echo 0; }
-for _ in $(seq 1 600); do
-    [ "$(count)" = "$expected" ] && break
-    sleep 0.1
-done
+arrived=0
+reaches_expected count && arrived=1
 "$bin" fleet status --config "$dir/fleet.toml"
-got="$(count)"
-if [ "$got" != "$expected" ]; then
-    echo "local-fleet.sh: $got of $expected reports arrived; logs in $dir" >&2
-    KEEP=1
-    exit 1
-fi
+[ "$arrived" = 1 ] || fail "$(count) of $expected reports arrived"
 echo "==> all $expected reports arrived, once each"
 
 # Simulated trailers also send each crossing's raw window (after its report): wait for them.
@@ -170,16 +174,7 @@ for t in sys.argv[1:]:
 print(n)
 PY
     }
-    for _ in $(seq 1 600); do
-        [ "$(windows)" = "$expected" ] && break
-        sleep 0.1
-    done
-    sent="$(windows)"
-    if [ "$sent" != "$expected" ]; then
-        echo "local-fleet.sh: $sent of $expected raw windows stored; logs in $dir" >&2
-        KEEP=1
-        exit 1
-    fi
+    reaches_expected windows || fail "$(windows) of $expected raw windows stored"
     echo "==> all $expected raw windows stored in the trailers' buckets"
 fi
 
