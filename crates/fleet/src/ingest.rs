@@ -93,6 +93,11 @@ pub async fn ensure_stream(js: &jetstream::Context, replicas: usize) -> Result<s
         .map_err(|e| FleetError::nats(format!("creating stream {STREAM}"), e))
 }
 
+/// How long the stream waits for a delivered message's ack before it delivers it again: the
+/// time a killed worker's batch, or a delivery lost with a NATS node on its way to a worker,
+/// takes to come back.
+pub const ACK_WAIT: Duration = Duration::from_secs(30);
+
 /// The shared durable consumer of every trailer's reports.
 pub async fn ensure_consumer(stream: &stream::Stream, durable: &str) -> Result<PullConsumer> {
     stream
@@ -103,7 +108,7 @@ pub async fn ensure_consumer(stream: &stream::Stream, durable: &str) -> Result<P
                 filter_subject: ALL_REPORTS.into(),
                 deliver_policy: DeliverPolicy::All,
                 ack_policy: AckPolicy::Explicit,
-                ack_wait: Duration::from_secs(30),
+                ack_wait: ACK_WAIT,
                 max_ack_pending: 20_000,
                 ..Default::default()
             },

@@ -32,7 +32,7 @@ pub async fn ensure_consumer(stream: &stream::Stream, durable: &str) -> Result<P
                 filter_subject: ALL_HEALTH.into(),
                 deliver_policy: DeliverPolicy::All,
                 ack_policy: AckPolicy::Explicit,
-                ack_wait: Duration::from_secs(30),
+                ack_wait: crate::ingest::ACK_WAIT,
                 ..Default::default()
             },
         )

@@ -12,7 +12,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::{
-    FLEET, NatsCluster, Postgres, TempDir, User, fill_store, fleet_count, fleet_rows, wait_for,
+    FLEET, NatsCluster, Postgres, TempDir, User, fill_store, fleet_count, fleet_rows,
+    log_to_test_output, wait_for,
 };
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
 use driveby_fleet::ingest::{IngestStats, run_worker};
@@ -20,7 +21,8 @@ use driveby_fleet::uplink::Uplink;
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
-/// A killed worker's unacknowledged messages come back after the consumer's 30 s ack wait.
+/// A killed worker's unacknowledged messages come back after the consumer's ack wait
+/// (ingest::ACK_WAIT, 30 s).
 const LIMIT: Duration = Duration::from_secs(120);
 const WORKER_ENV: &str = "DRIVEBY_FLEET_TEST_WORKER";
 
@@ -144,6 +146,7 @@ fn worker_child(cluster: &NatsCluster, pg: &Postgres) -> Child {
 
 #[tokio::test]
 async fn a_worker_process_killed_mid_batch_loses_and_doubles_nothing() {
+    log_to_test_output();
     let trailers = ["t1", "t2"];
     let mut cluster = NatsCluster::start("kill-worker", &users(&trailers));
     let pg = Postgres::start("kill-worker");
@@ -203,6 +206,7 @@ async fn a_worker_process_killed_mid_batch_loses_and_doubles_nothing() {
 
 #[tokio::test]
 async fn postgres_restarted_under_load_loses_and_doubles_nothing() {
+    log_to_test_output();
     let trailers = ["t1", "t2"];
     let mut cluster = NatsCluster::start("pg-restart", &users(&trailers));
     let pg = Postgres::start("pg-restart");

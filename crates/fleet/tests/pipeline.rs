@@ -11,10 +11,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use common::{
-    FLEET, NatsCluster, Postgres, TempDir, User, fill_store, fleet_count, fleet_rows, wait_for,
+    FLEET, NatsCluster, Postgres, TempDir, User, fill_store, fleet_count, fleet_rows,
+    log_to_test_output, wait_for,
 };
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
-use driveby_fleet::ingest::{IngestStats, run_worker};
+use driveby_fleet::ingest::{ACK_WAIT, IngestStats, run_worker};
 use driveby_fleet::uplink::source::Source;
 use driveby_fleet::uplink::state::State;
 use driveby_fleet::uplink::{Uplink, envelope, publish};
@@ -86,10 +87,21 @@ async fn pg_client(pg: &Postgres) -> tokio_postgres::Client {
         .expect("postgres")
 }
 
+/// Waits for `n` rows.
 async fn wait_count(pg: &tokio_postgres::Client, n: i64, what: &str) {
-    wait_for(what, LIMIT, || async {
+    wait_count_within(pg, n, what, LIMIT).await;
+}
+
+/// Waits up to `limit` for `n` rows; each change of the count is logged, so a timeout shows
+/// how far it got.
+async fn wait_count_within(pg: &tokio_postgres::Client, n: i64, what: &str, limit: Duration) {
+    let last = std::cell::Cell::new(-1);
+    wait_for(what, limit, || async {
         let c = fleet_count(pg).await;
         assert!(c <= n, "{what}: {c} rows, more than the {n} sent");
+        if last.replace(c) != c {
+            tracing::info!(rows = c, of = n, "{what}");
+        }
         (c == n).then_some(())
     })
     .await;
@@ -103,6 +115,7 @@ fn expected(trailer: &str, ids: &BTreeSet<(String, u64)>) -> BTreeSet<(String, S
 
 #[tokio::test]
 async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
+    log_to_test_output();
     let trailers = ["t1", "t2", "t3", "t4", "t5"];
     let mut cluster = NatsCluster::start("e2e", &users(&trailers));
     let pg = Postgres::start("e2e");
@@ -248,6 +261,7 @@ async fn five_trailers_reach_postgres_exactly_once_through_two_workers() {
 
 #[tokio::test]
 async fn a_resend_after_a_lost_ack_stores_no_second_row() {
+    log_to_test_output();
     let mut cluster = NatsCluster::start("lost-ack", &users(&["t1"]));
     let pg = Postgres::start("lost-ack");
     let dir = TempDir::new("lost-ack");
@@ -319,6 +333,7 @@ async fn a_resend_after_a_lost_ack_stores_no_second_row() {
 
 #[tokio::test]
 async fn reports_wait_out_a_dead_link_and_all_arrive() {
+    log_to_test_output();
     let mut cluster = NatsCluster::start("link-down", &users(&["t1"]));
     let pg = Postgres::start("link-down");
     let dir = TempDir::new("link-down");
@@ -377,6 +392,7 @@ async fn reports_wait_out_a_dead_link_and_all_arrive() {
 
 #[tokio::test]
 async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
+    log_to_test_output();
     let trailers = ["t1", "t2"];
     let mut cluster = NatsCluster::start("node-kill", &users(&trailers));
     let pg = Postgres::start("node-kill");
@@ -401,6 +417,7 @@ async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
         (fleet_count(&client).await >= 30).then_some(())
     })
     .await;
+    tracing::info!("killing NATS node 0");
     cluster.kill_node(0);
     for (i, t) in trailers.iter().enumerate() {
         want.extend(expected(
@@ -408,7 +425,15 @@ async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
             &fill_store(&store_path(dir.path(), t), i, 60, 60),
         ));
     }
-    wait_count(&client, 240, "all 240 reports with a node down").await;
+    // A delivery on its way to a worker through the killed node is lost with it, and the
+    // stream delivers it again only after the ack wait.
+    wait_count_within(
+        &client,
+        240,
+        "all 240 reports with a node down",
+        ACK_WAIT + LIMIT,
+    )
+    .await;
     let (n, got) = fleet_rows(&client).await;
     assert_eq!(n, 240);
     assert_eq!(got, want);
@@ -430,6 +455,7 @@ async fn a_killed_nats_node_loses_nothing_and_doubles_nothing() {
 
 #[tokio::test]
 async fn a_message_that_is_not_a_report_is_kept_aside_with_its_reason() {
+    log_to_test_output();
     let mut cluster = NatsCluster::start("reject", &users(&["t1"]));
     let pg = Postgres::start("reject");
     let dir = TempDir::new("reject");

@@ -10,7 +10,10 @@ use std::io::BufWriter;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::{FLEET, NatsCluster, Postgres, TempDir, User, fill_store, real_report, wait_for};
+use common::{
+    FLEET, NatsCluster, Postgres, TempDir, User, fill_store, log_to_test_output, real_report,
+    wait_for,
+};
 use driveby_fleet::config::{FleetConfig, UplinkConfig};
 use driveby_fleet::ingest::{IngestStats, ensure_stream, run_worker};
 use driveby_fleet::subjects::window_bucket;
@@ -127,6 +130,7 @@ fn uplink_config(cluster: &NatsCluster, dir: &Path, trailer: &str, user: &User) 
 #[tokio::test]
 async fn a_crossings_raw_window_reaches_its_trailers_bucket_and_python_mcap_reads_exactly_that_window()
  {
+    log_to_test_output();
     let cluster = NatsCluster::start(
         "windows",
         &[User::trailer("ta"), User::trailer("tb"), User::ingest()],
@@ -220,6 +224,7 @@ async fn a_crossings_raw_window_reaches_its_trailers_bucket_and_python_mcap_read
 
 #[tokio::test]
 async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_postgres_counts_them() {
+    log_to_test_output();
     let cluster = NatsCluster::start("spool", &[User::trailer("ta"), User::ingest()]);
     let pg = Postgres::start("spool");
     let dir = TempDir::new("spool");

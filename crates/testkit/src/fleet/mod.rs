@@ -59,6 +59,18 @@ pub fn free_port() -> u16 {
         .expect("a free port")
 }
 
+/// Sends the fleet's log (info and up, `RUST_LOG` to change) to the test harness's captured
+/// output, so a failing test prints what its workers and uplinks did. Safe to call from every
+/// test of a binary: the first call installs it.
+pub fn log_to_test_output() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_test_writer()
+        .try_init();
+}
+
 /// Polls `f` until it returns `Some`, failing the test with `what` after `limit`.
 pub async fn wait_for<T, F, Fut>(what: &str, limit: Duration, mut f: F) -> T
 where
