@@ -384,7 +384,26 @@ async fn reports_wait_out_a_dead_link_and_all_arrive() {
     let (n, got) = fleet_rows(&client).await;
     assert_eq!(n, 60);
     assert_eq!(got, expected("t1", &ids));
-    assert_eq!(stats.duplicates(), 0);
+    // The stream holds each report once: the resends after the link came back were known by
+    // their message ids. (The worker may still count duplicates: acks on their way when the
+    // whole cluster was killed are lost with it, and their reports come back, found stored.)
+    let (nats, _) = driveby_fleet::connect::connect(&fleet.nats, "stream check")
+        .await
+        .expect("connect");
+    let js = async_nats::jetstream::new(nats);
+    let in_stream = wait_for("the stream's state", LIMIT, || async {
+        let mut stream = js.get_stream(driveby_fleet::subjects::STREAM).await.ok()?;
+        Some(stream.info().await.ok()?.state.messages)
+    })
+    .await;
+    assert_eq!(in_stream, 60, "reports in the stream");
+    // A worker counts a batch after its commit and the next pull, which the table may show
+    // first.
+    wait_for("the worker to count its commits", LIMIT, || async {
+        (stats.stored() >= 60).then_some(())
+    })
+    .await;
+    assert_eq!(stats.stored(), 60);
     stop.send(true).expect("stop");
     task.await.expect("worker ends");
     cluster.kill_all();
