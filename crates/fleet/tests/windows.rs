@@ -65,15 +65,25 @@ fn health_at(t_ns: u64, frames: u64, gaps: u64) -> AcquireHealthMsg {
 /// The simulated crossing of [`real_report`] recorded as the acquisition daemon records it,
 /// with two health messages (at the start and 10 s later: 500 more frames per node).
 fn record(path: &Path) {
+    record_split(path, None, u64::MAX);
+}
+
+/// [`record`], with the messages logged from `split_ns` on in a second file, as when the
+/// recorder rotates (or has not written them yet).
+fn record_split(first: &Path, second: Option<&Path>, split_ns: u64) {
     let run = Run::default();
     let c = simulate(&run);
     let msgs = streams(&c, &run, &demo_bridge(), &TrailerConfig::default(), T0_NS);
-    let file = BufWriter::new(std::fs::File::create(path).expect("recording"));
-    let options = WriterOptions {
-        chunk_size: 16 * 1024,
-        ..WriterOptions::default()
+    let writer = |path: &Path| {
+        let file = BufWriter::new(std::fs::File::create(path).expect("recording"));
+        let options = WriterOptions {
+            chunk_size: 16 * 1024,
+            ..WriterOptions::default()
+        };
+        RecordingWriter::new(file, options).expect("writer")
     };
-    let mut w = RecordingWriter::new(file, options).expect("writer");
+    let mut w = writer(first);
+    let mut later = second.map(writer);
     w.write(topics::ACQUIRE_HEALTH, T0_NS, &health_at(T0_NS, 1000, 2))
         .expect("health");
     for m in &msgs {
@@ -81,13 +91,21 @@ fn record(path: &Path) {
             continue;
         }
         let (_, bytes) = m.encoded();
-        w.write_encoded(m.topic(), m.t_ns(), &bytes)
+        let out = match later.as_mut() {
+            Some(l) if m.t_ns() >= split_ns => l,
+            _ => &mut w,
+        };
+        out.write_encoded(m.topic(), m.t_ns(), &bytes)
             .expect("message");
     }
     let t = T0_NS + 10_000_000_000;
-    w.write(topics::ACQUIRE_HEALTH, t, &health_at(t, 1500, 5))
+    let out = later.as_mut().filter(|_| t >= split_ns).unwrap_or(&mut w);
+    out.write(topics::ACQUIRE_HEALTH, t, &health_at(t, 1500, 5))
         .expect("health");
     w.finish().expect("finish");
+    if let Some(mut l) = later {
+        l.finish().expect("finish");
+    }
 }
 
 /// Uplink rounds until `done` says so, failing the test with `what` after [`LIMIT`].
@@ -331,4 +349,110 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
         "{payload}"
     );
     assert_eq!(ids.len(), 3);
+}
+
+/// A window whose end the recordings do not reach yet (the recorder is still writing) is left
+/// for a later round, with no outcome recorded, and so is the next stored crossing although its
+/// window is recorded (windows are cut in row order, and the cursor must not pass the one
+/// waiting). Once the rest is recorded both are cut, once, and the waiting one's excerpt holds
+/// what a whole recording gives. No hub is needed: windows are cut while reports wait.
+#[tokio::test]
+async fn a_window_not_recorded_yet_waits_and_is_cut_once_the_recording_reaches_it() {
+    log_to_test_output();
+    let report = real_report();
+    let (start, end) = driveby_fleet::uplink::window::window_of(report);
+    // The next stored crossing's window ends where the first one's begins.
+    let shift = |t: u64| t - (end - start);
+    let mut earlier = report.clone();
+    earlier.t_enter_ns = shift(earlier.t_enter_ns);
+    earlier.t_exit_ns = shift(earlier.t_exit_ns);
+    earlier.window_start_ns = earlier.window_start_ns.map(shift);
+    earlier.window_end_ns = earlier.window_end_ns.map(shift);
+    assert!(
+        shift(start) > T0_NS,
+        "the recording holds the earlier window"
+    );
+    let offline = vec![format!("nats://127.0.0.1:{}", common::free_port())];
+    let spooled = |up: &mut Uplink| up.health().expect("health").uplink.windows;
+    let uplink = |dir: &Path| {
+        let mut store = Store::open(dir.join("results.sqlite")).expect("store");
+        store.insert_if_new(report).expect("stored");
+        store.insert_if_new(&earlier).expect("stored");
+        let mut c = UplinkConfig::new(
+            FLEET,
+            "ta",
+            dir.join("results.sqlite"),
+            dir.join("uplink.sqlite"),
+            offline.clone(),
+            User::trailer("ta").credentials(),
+        )
+        .expect("uplink config");
+        c.ack_timeout = Duration::from_millis(200);
+        c.recordings = Some(dir.join("recordings"));
+        std::fs::create_dir_all(dir.join("recordings")).expect("recordings dir");
+        c
+    };
+
+    // The reference: the whole crossing in one file.
+    let whole = TempDir::new("window-whole");
+    let cfg = uplink(whole.path());
+    record(&whole.path().join("recordings").join("r-000.mcap"));
+    let mut up = Uplink::connect(cfg).await.expect("connect");
+    assert_eq!(up.round().await.expect("round").windows_cut, 2);
+    let want = spooled(&mut up);
+    assert_eq!((want.spooled, want.unavailable), (2, 0), "{want:?}");
+
+    // The recorder has written up to the middle of the window so far (just now: the folder
+    // is not quiet).
+    let split = TempDir::new("window-split");
+    let cfg = uplink(split.path());
+    let rec = split.path().join("recordings");
+    let middle = start + (end - start) / 2;
+    let staging = split.path().join("r-001.mcap");
+    record_split(&rec.join("r-000.mcap"), Some(&staging), middle);
+    let mut up = Uplink::connect(cfg).await.expect("connect");
+    for _ in 0..3 {
+        let r = up.round().await.expect("round");
+        assert_eq!((r.windows_cut, r.windows_unavailable), (0, 0), "{r:?}");
+    }
+    let w = spooled(&mut up);
+    assert_eq!((w.spooled, w.unavailable, w.unsendable), (0, 0, 0), "{w:?}");
+
+    // The rest arrives (the recorder rotated into a second file).
+    std::fs::rename(&staging, rec.join("r-001.mcap")).expect("second file");
+    let r = up.round().await.expect("round");
+    assert_eq!(r.windows_cut, 2, "{r:?}");
+    assert_eq!(up.round().await.expect("round").windows_cut, 0, "cut once");
+    assert_eq!(spooled(&mut up).spooled, 2);
+    // The same messages as from the one file (the excerpts' bytes differ in channel ids and
+    // sequence numbers, which follow each file).
+    assert_eq!(
+        excerpt_messages(split.path()),
+        excerpt_messages(whole.path())
+    );
+}
+
+/// The (topic, log time, payload) of every message of the excerpt cut for [`real_report`]
+/// from `dir`'s recordings.
+fn excerpt_messages(dir: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let report = real_report();
+    let json = serde_json::to_string(&report).expect("json");
+    let mut rec = driveby_fleet::uplink::window::Recordings::new(&dir.join("recordings"));
+    let Ok(driveby_fleet::uplink::window::Cut::Window { mcap, messages }) = rec.cut(report, &json)
+    else {
+        panic!("no window cut from {}", dir.display());
+    };
+    let got: Vec<_> = mcap::MessageStream::new(&mcap)
+        .expect("excerpt")
+        .map(|m| {
+            let m = m.expect("message");
+            (m.channel.topic.clone(), m.log_time, m.data.into_owned())
+        })
+        .collect();
+    assert_eq!(
+        got.len() as u64,
+        messages + 1,
+        "the messages and the report"
+    );
+    got
 }

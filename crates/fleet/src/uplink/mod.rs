@@ -147,6 +147,14 @@ pub fn envelope(
     })
 }
 
+/// What a row past the window cursor needs: nothing (its window is known), an outcome (its
+/// report is unfit to cut by), or a cut.
+enum WindowStep {
+    Known,
+    Unfit,
+    Cut,
+}
+
 enum Slot {
     Settled,
     Unsendable(String),
@@ -278,7 +286,7 @@ impl Uplink {
         }
         self.state.settle(&acked, &unsendable, new_cursor)?;
         if self.recordings.is_some() {
-            self.cut_windows(&mut out)?;
+            self.cut_windows(&mut out).await?;
             if out.failed == 0 {
                 self.send_windows(&mut out).await?;
             }
@@ -303,81 +311,131 @@ impl Uplink {
     }
 
     /// Cuts the windows of the stored rows past the window cursor into the spool, in row
-    /// order, stopping at a window the recordings do not reach yet.
-    fn cut_windows(&mut self, out: &mut Round) -> Result<()> {
-        let Some(rec) = self.recordings.as_mut() else {
+    /// order, stopping at a window the recordings do not reach yet. The cuts (file reads and
+    /// compression) run on the blocking pool, so the runtime's other tasks (this uplink's
+    /// health, other uplinks sharing the runtime) go on meanwhile.
+    async fn cut_windows(&mut self, out: &mut Round) -> Result<()> {
+        let Some(rec) = self.recordings.take() else {
             return Ok(());
         };
         let cursor = self.state.window_cursor()?;
         let rows = self.source.after(cursor, self.cfg.batch)?;
+        // What each row needs, in row order; only the cuts leave this thread.
+        let mut plan = Vec::with_capacity(rows.len());
+        let mut jobs = Vec::new();
         for row in &rows {
             if self.state.window_known(&row.bridge_id, row.t_enter_ns)? {
-                self.state.set_window_cursor(row.row)?;
+                plan.push(WindowStep::Known);
                 continue;
             }
-            let report = match crate::envelope::check_report(
+            match crate::envelope::check_report(
                 &row.report_json,
                 &row.bridge_id,
                 row.t_enter_ns,
                 &format!("results store crossing {}", row.row),
             ) {
-                Ok(r) => r,
-                Err(_) => {
-                    self.state.window_outcome(
-                        &row.bridge_id,
-                        row.t_enter_ns,
-                        "unsendable",
-                        row.row,
-                    )?;
-                    continue;
+                Ok(report) => {
+                    plan.push(WindowStep::Cut);
+                    jobs.push((report, row.report_json.clone()));
                 }
-            };
-            match rec.cut(&report, &row.report_json) {
-                Ok(Cut::NotYet) => break,
-                Ok(Cut::Unavailable) => {
-                    tracing::warn!(bridge = %row.bridge_id, t_enter_ns = row.t_enter_ns,
-                        "no recording holds the crossing's raw window");
-                    out.windows_unavailable += 1;
-                    self.state.window_outcome(
-                        &row.bridge_id,
-                        row.t_enter_ns,
-                        "unavailable",
-                        row.row,
-                    )?;
+                Err(_) => plan.push(WindowStep::Unfit),
+            }
+        }
+        let dir = rec.dir().to_path_buf();
+        let cut = tokio::task::spawn_blocking(move || {
+            let mut rec = rec;
+            let mut cuts = Vec::with_capacity(jobs.len());
+            for (report, json) in &jobs {
+                let c = rec.cut(report, json);
+                let not_yet = matches!(c, Ok(Cut::NotYet));
+                cuts.push(c);
+                if not_yet {
+                    break;
                 }
-                Ok(Cut::Window { mcap, .. }) => {
-                    let w = Spooled {
-                        bridge_id: row.bridge_id.clone(),
-                        t_enter_ns: row.t_enter_ns,
-                        source_row: row.row,
-                        mcap,
-                    };
-                    let dropped =
-                        self.state
-                            .spool_window(&w, self.cfg.window_backlog_bytes, row.row)?;
-                    if dropped > 0 {
-                        tracing::warn!(
-                            dropped,
-                            budget_bytes = self.cfg.window_backlog_bytes,
-                            "window spool full: oldest raw windows dropped (their reports are kept)"
-                        );
+            }
+            (rec, cuts)
+        })
+        .await;
+        let mut cuts = match cut {
+            Ok((rec, cuts)) => {
+                self.recordings = Some(rec);
+                cuts.into_iter()
+            }
+            Err(e) => {
+                // What it knew of the files is lost with it; it is read again next round.
+                self.recordings = Some(Recordings::new(&dir));
+                return Err(FleetError::nats("cutting raw windows", e));
+            }
+        };
+        for (row, step) in rows.iter().zip(plan) {
+            match step {
+                WindowStep::Known => self.state.set_window_cursor(row.row)?,
+                WindowStep::Unfit => self.state.window_outcome(
+                    &row.bridge_id,
+                    row.t_enter_ns,
+                    "unsendable",
+                    row.row,
+                )?,
+                WindowStep::Cut => {
+                    // The cuts ended at the first window not reached yet.
+                    let Some(cut) = cuts.next() else { break };
+                    if !self.settle_cut(row, cut, out)? {
+                        break;
                     }
-                    out.windows_cut += 1;
-                    out.windows_dropped += dropped;
-                }
-                Err(reason) => {
-                    tracing::error!(bridge = %row.bridge_id, t_enter_ns = row.t_enter_ns,
-                        %reason, "raw window cannot be cut");
-                    self.state.window_outcome(
-                        &row.bridge_id,
-                        row.t_enter_ns,
-                        "unsendable",
-                        row.row,
-                    )?;
                 }
             }
         }
         Ok(())
+    }
+
+    /// Records what one row's cut gave; false when its window is not recorded yet.
+    fn settle_cut(
+        &mut self,
+        row: &StoredCrossing,
+        cut: std::result::Result<Cut, String>,
+        out: &mut Round,
+    ) -> Result<bool> {
+        match cut {
+            Ok(Cut::NotYet) => return Ok(false),
+            Ok(Cut::Unavailable) => {
+                tracing::warn!(bridge = %row.bridge_id, t_enter_ns = row.t_enter_ns,
+                    "no recording holds the crossing's raw window");
+                out.windows_unavailable += 1;
+                self.state.window_outcome(
+                    &row.bridge_id,
+                    row.t_enter_ns,
+                    "unavailable",
+                    row.row,
+                )?;
+            }
+            Ok(Cut::Window { mcap, .. }) => {
+                let w = Spooled {
+                    bridge_id: row.bridge_id.clone(),
+                    t_enter_ns: row.t_enter_ns,
+                    source_row: row.row,
+                    mcap,
+                };
+                let dropped =
+                    self.state
+                        .spool_window(&w, self.cfg.window_backlog_bytes, row.row)?;
+                if dropped > 0 {
+                    tracing::warn!(
+                        dropped,
+                        budget_bytes = self.cfg.window_backlog_bytes,
+                        "window spool full: oldest raw windows dropped (their reports are kept)"
+                    );
+                }
+                out.windows_cut += 1;
+                out.windows_dropped += dropped;
+            }
+            Err(reason) => {
+                tracing::error!(bridge = %row.bridge_id, t_enter_ns = row.t_enter_ns,
+                    %reason, "raw window cannot be cut");
+                self.state
+                    .window_outcome(&row.bridge_id, row.t_enter_ns, "unsendable", row.row)?;
+            }
+        }
+        Ok(true)
     }
 
     /// The trailer's window bucket, created on first use.
