@@ -559,6 +559,7 @@ pub async fn run_worker(
     let mut pg = crate::pg::connect(&cfg.postgres).await?;
     crate::pg::migrate(&mut pg).await?;
     let (client, _events) = connect(&cfg.nats, &format!("driveby-ingest {name}")).await?;
+    let nats = client.clone();
     let js = jetstream::new(client);
     let Some(stream) = retry("stream not ready", &stop, || {
         ensure_stream(&js, cfg.replicas)
@@ -580,7 +581,12 @@ pub async fn run_worker(
     })
     .await
     {
-        tokio::spawn(crate::ingest_health::run(cfg.clone(), hc, stop.clone()));
+        tokio::spawn(crate::ingest_health::run(
+            cfg.clone(),
+            hc,
+            nats.clone(),
+            stop.clone(),
+        ));
     }
     tracing::info!(worker = name, durable = %cfg.durable, "ingest worker consuming");
     stats.consuming.fetch_add(1, Ordering::Relaxed);
@@ -649,7 +655,19 @@ pub async fn run_worker(
     }
     // The evaluator sees the same stop and ends after its round.
     let _ = evaluator.await;
+    flush_before_leaving(&nats, name).await;
     Ok(())
+}
+
+/// Writes out what the client has queued (the last acks and naks) before its last handle is
+/// dropped: a client dropped with commands queued closes without writing them, and an ack
+/// lost so is a redelivery after [`ACK_WAIT`], a nak lost so a batch held back as long.
+pub(crate) async fn flush_before_leaving(nats: &async_nats::Client, who: &str) {
+    match tokio::time::timeout(Duration::from_secs(5), nats.flush()).await {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => tracing::warn!(worker = who, error = %e, "last acks not flushed"),
+        Err(_) => tracing::warn!(worker = who, "last acks not flushed within 5 s"),
+    }
 }
 
 /// Runs `workers` workers on one small runtime until `stop` turns true.

@@ -40,8 +40,14 @@ pub async fn ensure_consumer(stream: &stream::Stream, durable: &str) -> Result<P
         .map_err(|e| FleetError::nats(format!("creating consumer {name} on {STREAM}"), e))
 }
 
-/// Stores health summaries until `stop` turns true; failures are retried.
-pub async fn run(cfg: FleetConfig, consumer: PullConsumer, stop: watch::Receiver<bool>) {
+/// Stores health summaries until `stop` turns true; failures are retried. Its last acks are
+/// flushed through `nats` (the consumer's client) before it ends.
+pub async fn run(
+    cfg: FleetConfig,
+    consumer: PullConsumer,
+    nats: async_nats::Client,
+    stop: watch::Receiver<bool>,
+) {
     let mut pg = None;
     while !*stop.borrow() {
         if pg.is_none() {
@@ -112,4 +118,5 @@ pub async fn run(cfg: FleetConfig, consumer: PullConsumer, stop: watch::Receiver
             pg = None;
         }
     }
+    crate::ingest::flush_before_leaving(&nats, "health ingest").await;
 }

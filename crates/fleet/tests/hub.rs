@@ -297,16 +297,25 @@ async fn each_role_of_the_roster_does_its_job_on_the_real_cluster_and_nothing_of
     refusal(&events_w, &subject).await;
 
     // Trailer A keeps a window in its own bucket.
-    let (js_a, _) = js_as(&cluster, ta, Some("ta")).await;
+    // (Allowed, so given the time a 3-replica bucket and its 4 MiB take on a loaded machine.)
+    let (mut js_a, _) = js_as(&cluster, ta, Some("ta")).await;
+    js_a.set_timeout(Duration::from_secs(10));
     let bucket = window_bucket(FLEET, "ta");
-    let store = js_a
-        .create_object_store(async_nats::jetstream::object_store::Config {
-            bucket: bucket.clone(),
-            num_replicas: 3,
-            ..Default::default()
-        })
-        .await
-        .expect("ta makes its bucket");
+    // A try that timed out may have made it: the next finds it.
+    let store = wait_for("ta makes its bucket", LIMIT, || async {
+        let made = js_a
+            .create_object_store(async_nats::jetstream::object_store::Config {
+                bucket: bucket.clone(),
+                num_replicas: 3,
+                ..Default::default()
+            })
+            .await;
+        match made {
+            Ok(s) => Some(s),
+            Err(_) => js_a.get_object_store(&bucket).await.ok(),
+        }
+    })
+    .await;
     // 4 MiB: big enough that its ordered consumer asks for flow control.
     let window: Vec<u8> = (0..4u32 << 20)
         .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8)

@@ -266,7 +266,9 @@ async fn a_resend_after_a_lost_ack_stores_no_second_row() {
     let pg = Postgres::start("lost-ack");
     let dir = TempDir::new("lost-ack");
     let ids = fill_store(&store_path(dir.path(), "t1"), 0, 0, 30);
-    let cfg = uplink_config(&cluster, dir.path(), "t1");
+    let mut cfg = uplink_config(&cluster, dir.path(), "t1");
+    // One round is to be acknowledged whole: time enough for 30 acks on a loaded machine.
+    cfg.ack_timeout = Duration::from_secs(10);
     // An uplink that published the first ten and died before marking them sent.
     {
         let (client, _) = driveby_fleet::connect::connect(&cfg.nats, "crashing uplink")
@@ -280,11 +282,11 @@ async fn a_resend_after_a_lost_ack_stores_no_second_row() {
         for row in &rows {
             let env = envelope(FLEET, "t1", row).expect("envelope");
             let subject = driveby_fleet::subjects::report_subject(FLEET, "t1");
-            let ack = wait_for("the stream", LIMIT, || async {
+            // (A try that timed out may still have been stored: the next is then a duplicate.)
+            wait_for("the stream", LIMIT, || async {
                 publish(&js, &subject, &env).await.ok()
             })
             .await;
-            assert!(!ack.duplicate);
         }
         stop.send(true).expect("stop");
         task.await.expect("worker ends");
@@ -365,9 +367,10 @@ async fn reports_wait_out_a_dead_link_and_all_arrive() {
     assert!(r.over_bound, "a backlog of 40 is above the bound of 25");
     assert_eq!(up.sent().expect("sent"), 20);
 
-    // The link comes back: everything arrives, once.
+    // The link comes back: everything arrives, once. The restarted cluster elects its
+    // leaders again and the clients reconnect with backoff first.
     cluster.start_all();
-    let end = Instant::now() + LIMIT;
+    let end = Instant::now() + ACK_WAIT + LIMIT;
     loop {
         assert!(
             Instant::now() < end,
@@ -380,7 +383,7 @@ async fn reports_wait_out_a_dead_link_and_all_arrive() {
         }
     }
     assert_eq!(up.sent().expect("sent"), 60);
-    wait_count(&client, 60, "all 60").await;
+    wait_count_within(&client, 60, "all 60", ACK_WAIT + LIMIT).await;
     let (n, got) = fleet_rows(&client).await;
     assert_eq!(n, 60);
     assert_eq!(got, expected("t1", &ids));

@@ -256,7 +256,6 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
     let ids = fill_store(&dir.path().join("results.sqlite"), 0, 0, 3);
 
     let mut cfg = uplink_config(&cluster, dir.path(), "ta", &User::trailer("ta"));
-    cfg.ack_timeout = Duration::from_millis(500);
     // Measure one window, then allow one and a half.
     let mut probe_cfg = cfg.clone();
     probe_cfg.state = dir.path().join("probe.uplink.sqlite");
@@ -305,7 +304,18 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
         3,
         "all three reports reached the hub"
     );
-    let h = up.send_health().await.expect("health sent");
+    // Sent until acknowledged, as the uplink's loop does (an ack can be slow on a loaded
+    // machine; the newest summary stored is the one read below).
+    let mut tries = 0;
+    let h = loop {
+        match up.send_health().await {
+            Ok(h) => break h,
+            Err(e) => {
+                tries += 1;
+                assert!(tries < 10, "health summary not acknowledged: {e}");
+            }
+        }
+    };
     assert_eq!(h.uplink.windows.dropped, 2);
     assert_eq!(h.uplink.windows.sent, 1);
 
@@ -316,7 +326,8 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
     let payload: serde_json::Value = wait_for("trailer_health row", LIMIT, || async {
         let row = client
             .query_opt(
-                "SELECT payload::text FROM trailer_health WHERE fleet = $1 AND trailer = $2",
+                "SELECT payload::text FROM trailer_health WHERE fleet = $1 AND trailer = $2
+                 ORDER BY at DESC LIMIT 1",
                 &[&FLEET, &"ta"],
             )
             .await
