@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use driveby_acquire::core::{AcquireCore, CoreConfig, Output};
-use driveby_acquire::ipc::IpcPublisher;
+use driveby_acquire::ipc::{IpcPublisher, WhenFull};
 use driveby_acquire::recorder::{Recorder, RecorderOptions};
 use driveby_acquire::source::{RxFrame, RxKind};
 use driveby_wire::can::{AccelFrame, CanFrame, GnssPosition, GnssVelocity, Record, TypedCodec};
@@ -88,7 +88,8 @@ fn main() {
         s.event = format!("{tag}/{}", s.event);
     }
     ipc_cfg.node_name = tag;
-    let ipc = IpcPublisher::open(&ipc_cfg).expect("iceoryx2 publishers");
+    // No subscriber: nothing is ever full, so the choice does not matter.
+    let ipc = IpcPublisher::open(&ipc_cfg, WhenFull::Discard).expect("iceoryx2 publishers");
 
     for record in [false, true] {
         let mut core = AcquireCore::new(

@@ -2,15 +2,20 @@
 //! samples, node health), each paired with an event service that is notified after every
 //! publish, so subscribers sleep on a WaitSet instead of polling.
 //!
-//! Services are created with safe overflow off and the publisher discards a sample for a
-//! subscriber whose buffer is full (counted as an IPC overrun) rather than block the daemon or
-//! silently overwrite older samples. Subscribers should size their buffer with
+//! Services are created with safe overflow off, so older samples are never overwritten; what
+//! the publisher does for a subscriber whose buffer is full is [`WhenFull`]'s choice. From a
+//! live bus it discards the sample for that subscriber (counted as an IPC overrun) rather than
+//! block the daemon. From a replay or the simulator, which have no deadline, it waits for the
+//! subscriber to make room, so nothing is lost however slow the machine; a subscriber that takes
+//! nothing for [`WhenFull::Wait`]'s time is given up on, and from then on the publisher discards
+//! (counted) instead of waiting each time. Subscribers should size their buffer with
 //! [`ServiceConfig::subscriber_max_buffer_size`]. iceoryx2 ports are not `Send`: create the
 //! publisher in the thread that uses it.
 
 use std::fmt::Debug;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
 
 use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
 use driveby_wire::ipc::{AccelBatch, GnssFix, NodeHealth, SpeedSample};
@@ -31,6 +36,39 @@ pub fn create_node(name: &str, ice: &Iceoryx2Config) -> Result<Node<ipc::Service
     driveby_wire::ipc_services::create_node(name, ice, SignalHandlingMode::Disabled)
 }
 
+/// What a publisher does for a subscriber whose buffer is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WhenFull {
+    /// Discard the sample for that subscriber at once (counted): a live bus never waits.
+    Discard,
+    /// Wait up to this long for the subscriber to make room; a subscriber that takes nothing
+    /// for so long is given up on, and its samples are discarded (counted) from then on.
+    Wait(Duration),
+}
+
+impl WhenFull {
+    /// How long a replay or the simulator waits for a subscriber that takes nothing before it
+    /// gives up on it: far longer than a processor takes for any crossing.
+    pub const REPLAY_WAIT: Duration = Duration::from_secs(10);
+
+    /// The choice for a source: discard for a live one, wait for a replay or the simulator.
+    pub fn for_source(live: bool) -> Self {
+        if live {
+            Self::Discard
+        } else {
+            Self::Wait(Self::REPLAY_WAIT)
+        }
+    }
+}
+
+/// Counters and state shared by a daemon's publishers.
+#[derive(Default)]
+struct Shared {
+    overruns: AtomicU64,
+    /// A waiting publisher gave up on a subscriber: the others discard at once too.
+    gave_up: AtomicBool,
+}
+
 struct Stream<T: Debug + ZeroCopySend + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
@@ -43,15 +81,29 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
     fn open(
         node: &Node<ipc::Service>,
         cfg: &ServiceConfig,
-        overruns: &Arc<AtomicU64>,
+        shared: &Arc<Shared>,
+        when_full: WhenFull,
     ) -> Result<Self, IpcError> {
         let service = open_pubsub::<T>(node, cfg)?;
-        let counter = overruns.clone();
+        let shared = Arc::clone(shared);
+        let name = cfg.service.clone();
         let publisher = service
             .publisher_builder()
             .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .set_backpressure_handler(move |_info: &iceoryx2::port::BackpressureInfo| {
-                counter.fetch_add(1, Ordering::Relaxed);
+            .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                // iceoryx2 calls this again after each wait of its own (spinning, then
+                // yielding, then sleeping) for as long as it answers Retry.
+                if let WhenFull::Wait(limit) = when_full
+                    && !shared.gave_up.load(Ordering::Relaxed)
+                {
+                    if info.elapsed_time < limit {
+                        return BackpressureAction::Retry;
+                    }
+                    shared.gave_up.store(true, Ordering::Relaxed);
+                    tracing::warn!(service = %name, waited_s = info.elapsed_time.as_secs_f64(),
+                        "a subscriber took nothing for this long: its samples are discarded (counted as IPC overruns) from now on");
+                }
+                shared.overruns.fetch_add(1, Ordering::Relaxed);
                 BackpressureAction::DiscardData
             })
             .create()
@@ -88,21 +140,21 @@ pub struct IpcPublisher {
     gnss: Stream<GnssFix>,
     speed: Stream<SpeedSample>,
     health: Stream<NodeHealth>,
-    overruns: Arc<AtomicU64>,
+    shared: Arc<Shared>,
 }
 
 impl IpcPublisher {
-    /// Opens every service of `cfg`.
-    pub fn open(cfg: &Iceoryx2Config) -> Result<Self, IpcError> {
+    /// Opens every service of `cfg`, its publishers doing `when_full` for a full subscriber.
+    pub fn open(cfg: &Iceoryx2Config, when_full: WhenFull) -> Result<Self, IpcError> {
         let node = create_node(&cfg.node_name, cfg)?;
-        let overruns = Arc::new(AtomicU64::new(0));
+        let shared = Arc::new(Shared::default());
         Ok(Self {
-            accel: Stream::open(&node, &cfg.accel, &overruns)?,
-            gnss: Stream::open(&node, &cfg.gnss, &overruns)?,
-            speed: Stream::open(&node, &cfg.speed, &overruns)?,
-            health: Stream::open(&node, &cfg.health, &overruns)?,
+            accel: Stream::open(&node, &cfg.accel, &shared, when_full)?,
+            gnss: Stream::open(&node, &cfg.gnss, &shared, when_full)?,
+            speed: Stream::open(&node, &cfg.speed, &shared, when_full)?,
+            health: Stream::open(&node, &cfg.health, &shared, when_full)?,
             _node: node,
-            overruns,
+            shared,
         })
     }
 
@@ -128,6 +180,6 @@ impl IpcPublisher {
 
     /// Samples dropped so far because a subscriber's buffer was full.
     pub fn overruns(&self) -> u64 {
-        self.overruns.load(Ordering::Relaxed)
+        self.shared.overruns.load(Ordering::Relaxed)
     }
 }

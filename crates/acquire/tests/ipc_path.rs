@@ -11,30 +11,13 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use driveby_acquire::daemon::{NoSupervisor, RunOptions, Sinks, run};
-use driveby_acquire::ipc::{IpcPublisher, create_node, open_event, open_pubsub};
-use driveby_wire::config::Iceoryx2Config;
+use driveby_acquire::ipc::{IpcPublisher, WhenFull, create_node, open_event, open_pubsub};
 use driveby_wire::ipc::{AccelBatch, GnssFix, NodeHealth};
 use iceoryx2::prelude::*;
 
-fn unique_config() -> Iceoryx2Config {
-    let mut cfg = Iceoryx2Config::default();
-    let tag = format!("test-{}", std::process::id());
-    for s in [
-        &mut cfg.accel,
-        &mut cfg.gnss,
-        &mut cfg.speed,
-        &mut cfg.health,
-    ] {
-        s.service = format!("{tag}/{}", s.service);
-        s.event = format!("{tag}/{}", s.event);
-    }
-    cfg.node_name = format!("{tag}-acquire");
-    cfg
-}
-
 #[test]
 fn publisher_to_subscriber_through_iceoryx2() {
-    let cfg = unique_config();
+    let cfg = common::unique_ipc_config("test");
     // The subscriber side, as driveby process would set it up.
     let node = create_node("test-subscriber", &cfg).expect("node");
     let accel_service = open_pubsub::<AccelBatch>(&node, &cfg.accel).expect("accel service");
@@ -60,7 +43,7 @@ fn publisher_to_subscriber_through_iceoryx2() {
 
     let mut sinks = Sinks {
         recorder: None,
-        ipc: Some(IpcPublisher::open(&cfg).expect("publishers")),
+        ipc: Some(IpcPublisher::open(&cfg, WhenFull::Discard).expect("publishers")),
     };
     let mut core = common::core();
     let opts = RunOptions {

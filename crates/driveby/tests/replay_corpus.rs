@@ -479,9 +479,10 @@ fn check_alarm(a: &Alarm) -> Vec<String> {
     failures
 }
 
-/// Samples each input subscriber holds: more than the whole corpus sends (about 1 500 accel
-/// batches, 500 fixes, 1 000 speed samples), so the replay never finds a full buffer.
-const REPLAY_BUFFER: usize = 8192;
+/// Samples each input subscriber holds: a small part of what the corpus sends (about 1 500
+/// accel batches, 500 fixes, 1 000 speed samples), so the unpaced replay finds the buffers full
+/// again and again and must wait for the processor (a replay loses nothing).
+const REPLAY_BUFFER: usize = 16;
 
 /// A scratch folder `tag` with iceoryx2.toml (names unique to this test, buffers of
 /// [`REPLAY_BUFFER`]), process.toml for the processor (with `baseline`'s settings when given)
@@ -615,8 +616,8 @@ fn replay_live(tag: &str, files: &[&str], want: usize, baseline: Option<&Alarm>)
         }
     }
     assert!(
-        sent.iter().all(|&n| n > 0 && n <= REPLAY_BUFFER as u64),
-        "accel, gnss, speed sent {sent:?}: each must fit a buffer of {REPLAY_BUFFER}"
+        sent.iter().all(|&n| n > 10 * REPLAY_BUFFER as u64),
+        "accel, gnss, speed sent {sent:?}: each many buffers of {REPLAY_BUFFER}"
     );
     let overruns = finished["ipc_overruns"].as_u64();
     assert_eq!(overruns, Some(0), "the replay dropped samples:\n{log}");

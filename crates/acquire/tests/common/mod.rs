@@ -14,10 +14,28 @@ use driveby_acquire::source::FrameSource;
 use driveby_acquire::source::sim::{SimCrossing, SimSettings, SimSource};
 use driveby_vbi::Scenario;
 use driveby_wire::can::TypedCodec;
-use driveby_wire::config::{BridgesConfig, Compression, TrailerConfig};
+use driveby_wire::config::{BridgesConfig, Compression, Iceoryx2Config, TrailerConfig};
 
 /// Start of simulated time in the tests: 2024-01-01T00:00:00Z.
 pub const T0_NS: u64 = 1_704_067_200_000_000_000;
+
+/// iceoryx2 settings whose service and node names are this test process's own (`tag` tells
+/// the tests of one binary apart).
+pub fn unique_ipc_config(tag: &str) -> Iceoryx2Config {
+    let mut cfg = Iceoryx2Config::default();
+    let tag = format!("{tag}-{}", std::process::id());
+    for s in [
+        &mut cfg.accel,
+        &mut cfg.gnss,
+        &mut cfg.speed,
+        &mut cfg.health,
+    ] {
+        s.service = format!("{tag}/{}", s.service);
+        s.event = format!("{tag}/{}", s.event);
+    }
+    cfg.node_name = format!("{tag}-acquire");
+    cfg
+}
 
 pub fn codec() -> TypedCodec {
     static CODEC: std::sync::OnceLock<TypedCodec> = std::sync::OnceLock::new();

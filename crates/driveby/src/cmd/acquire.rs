@@ -12,7 +12,7 @@ use clap::Args;
 use driveby_acquire::core::speed::SpeedPriority;
 use driveby_acquire::core::{AcquireCore, CoreConfig};
 use driveby_acquire::daemon::{RunOptions, Sinks, run as run_loop};
-use driveby_acquire::ipc::IpcPublisher;
+use driveby_acquire::ipc::{IpcPublisher, WhenFull};
 use driveby_acquire::recorder::{Recorder, RecorderOptions};
 use driveby_acquire::retention::Retention;
 use driveby_acquire::service::SdNotify;
@@ -181,7 +181,7 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
     let ipc = if args.no_ipc {
         None
     } else {
-        Some(open_ipc(&loaded.iceoryx2)?)
+        Some(open_ipc(&loaded.iceoryx2, source.is_live())?)
     };
     let cfg = &loaded.config;
     let recorder = if cfg.record.enabled {
@@ -245,10 +245,11 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
     Ok(())
 }
 
-/// Opens the daemon's publishers; a service that already has its publisher means another
-/// daemon is running (iceoryx2 calls it `ExceedsMaxSupportedPublishers`).
-pub fn open_ipc(ice: &Iceoryx2Config) -> Result<IpcPublisher> {
-    IpcPublisher::open(ice).map_err(|e| {
+/// Opens the daemon's publishers (discarding for a full subscriber from a live bus, waiting for
+/// it from a replay or the simulator: `live`); a service that already has its publisher means
+/// another daemon is running (iceoryx2 calls it `ExceedsMaxSupportedPublishers`).
+pub fn open_ipc(ice: &Iceoryx2Config, live: bool) -> Result<IpcPublisher> {
+    IpcPublisher::open(ice, WhenFull::for_source(live)).map_err(|e| {
         if e.reason.contains("ExceedsMaxSupportedPublishers") {
             Failure::error(
                 Code::Unavailable,

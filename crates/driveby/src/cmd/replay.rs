@@ -139,7 +139,8 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     }
     let loaded = load(args.config.as_deref(), None)?;
     let ReplayTarget::Ipc = args.to;
-    let ipc = open_ipc(&loaded.iceoryx2).context("opening the iceoryx2 services")?;
+    // A recording replayed waits for a slow processor rather than lose samples.
+    let ipc = open_ipc(&loaded.iceoryx2, false).context("opening the iceoryx2 services")?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, stop.clone())
