@@ -54,7 +54,9 @@ async function main() {
     await page.fill('#username', user);
     await page.fill('#password', 'not the password');
     await page.click('#login-submit');
-    check(await page.locator('#login-error').count() === 1, 'a wrong password shows no error');
+    // The refusal is a new page: wait for it to load rather than count on the old one.
+    const refused = await page.locator('#login-error').waitFor({ timeout: 15000 }).then(() => true, () => false);
+    check(refused && await page.locator('#login-error').count() === 1, 'a wrong password shows no error');
     await page.fill('#username', user);
     await page.fill('#password', password);
     await page.click('#login-submit');

@@ -41,12 +41,14 @@ echo "check: daemon and processor survive a node falling silent mid-crossing"
 # last replay left it, which the daemon logs at once as a discontinuity.
 jump='"message":"sample counter discontinuity","node":1,'
 before=$(count_lines "$OUT/daemon.log" "$jump")
-canplayer -I "$OUT/capture.log" &
+# Three times over, so a slow guest still finds it playing when the daemon is stopped.
+canplayer -l 3 -I "$OUT/capture.log" &
 player=$!
 wait_until "the daemon to log the replay's counter discontinuity (more than $before)" 100 \
     more_lines "$OUT/daemon.log" "$jump" "$before"
 kill -0 "$player" || { echo "the replay ended before the daemon's SIGTERM"; exit 1; }
 stop "$DAEMON_PID"
+kill "$player" 2>/dev/null || true
 wait "$player" || true
 echo "check: the daemon exited 0 on SIGTERM mid-recording"
 # The processor ends what was in flight once its input has been silent (5 s), then re-attaches.
