@@ -13,8 +13,8 @@
 //! publisher in the thread that uses it.
 
 use std::fmt::Debug;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
@@ -67,6 +67,14 @@ struct Shared {
     overruns: AtomicU64,
     /// A waiting publisher gave up on a subscriber: the others discard at once too.
     gave_up: AtomicBool,
+    /// The daemon's stop request, which ends any wait at once.
+    stop: OnceLock<Arc<AtomicBool>>,
+}
+
+impl Shared {
+    fn stopping(&self) -> bool {
+        self.stop.get().is_some_and(|s| s.load(Ordering::Relaxed))
+    }
 }
 
 struct Stream<T: Debug + ZeroCopySend + 'static> {
@@ -95,6 +103,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
                 // yielding, then sleeping) for as long as it answers Retry.
                 if let WhenFull::Wait(limit) = when_full
                     && !shared.gave_up.load(Ordering::Relaxed)
+                    && !shared.stopping()
                 {
                     if info.elapsed_time < limit {
                         return BackpressureAction::Retry;
@@ -156,6 +165,13 @@ impl IpcPublisher {
             _node: node,
             shared,
         })
+    }
+
+    /// Ends any wait for a full subscriber as soon as `stop` turns true (the daemon's SIGTERM):
+    /// a stopping daemon discards (counted) rather than wait on a stuck processor.
+    pub fn stop_waiting_on(self, stop: Arc<AtomicBool>) -> Self {
+        let _ = self.shared.stop.set(stop);
+        self
     }
 
     /// Publishes an accel batch.

@@ -2,11 +2,13 @@
 //! services: waiting for it (a replay or the simulator) delivers every batch in order and
 //! counts no overrun; discarding (a live bus) delivers some and counts every other one as an
 //! overrun, exactly; and a subscriber that takes nothing at all is waited for once, then given
-//! up on, so the publisher finishes with the rest counted as overruns instead of hanging.
+//! up on, so the publisher finishes with the rest counted as overruns instead of hanging; and
+//! a stop request (the daemon's SIGTERM) ends a wait at once, however long it was to last.
 
 mod common;
 
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use driveby_acquire::ipc::{IpcPublisher, WhenFull, create_node, open_pubsub};
@@ -71,12 +73,25 @@ fn publish_to_slow_subscriber(
     when_full: WhenFull,
     pause: Option<Duration>,
 ) -> (Vec<u64>, u64) {
+    publish_with_stop(tag, when_full, pause, None)
+}
+
+/// [`publish_to_slow_subscriber`], its waits ended by `stop` when given.
+fn publish_with_stop(
+    tag: &str,
+    when_full: WhenFull,
+    pause: Option<Duration>,
+    stop: Option<Arc<AtomicBool>>,
+) -> (Vec<u64>, u64) {
     let cfg = common::unique_ipc_config(&format!("when-full-{tag}"));
     let (ready_tx, ready_rx) = mpsc::channel();
     let (done_tx, done_rx) = mpsc::channel();
     let subscriber = slow_subscriber(&cfg, pause, ready_tx, done_rx);
     ready_rx.recv().expect("subscriber ready");
-    let ipc = IpcPublisher::open(&cfg, when_full).expect("publishers");
+    let mut ipc = IpcPublisher::open(&cfg, when_full).expect("publishers");
+    if let Some(stop) = stop {
+        ipc = ipc.stop_waiting_on(stop);
+    }
     let batch = |seq: u64| AccelBatch::new(Some(Axle::Front), 1, seq, seq * 1_000_000, 1000.0);
     ipc.accel(&batch(0)).expect("publish");
     ready_rx.recv().expect("the first batch taken");
@@ -121,6 +136,34 @@ fn a_subscriber_that_takes_nothing_is_given_up_on_and_the_rest_counted() {
     let (got, overruns) =
         publish_to_slow_subscriber("stuck", WhenFull::Wait(Duration::from_millis(200)), None);
     // The first, then its buffer's worth.
+    let buffered = 1 + BUFFER as u64;
+    assert_eq!(got, (0..buffered).collect::<Vec<_>>());
+    assert_eq!(overruns, BATCHES - buffered);
+}
+
+#[test]
+fn a_stop_request_ends_a_wait_for_a_stuck_subscriber_at_once() {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = mpsc::channel();
+    {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            // A wait of an hour, which only the stop request can end.
+            let r = publish_with_stop(
+                "stop",
+                WhenFull::Wait(Duration::from_secs(3600)),
+                None,
+                Some(stop),
+            );
+            let _ = tx.send(r);
+        });
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    stop.store(true, Ordering::Relaxed);
+    // A liveness bound, not a speed target: the wait was to last an hour.
+    let (got, overruns) = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the stop request did not end the wait");
     let buffered = 1 + BUFFER as u64;
     assert_eq!(got, (0..buffered).collect::<Vec<_>>());
     assert_eq!(overruns, BATCHES - buffered);

@@ -181,7 +181,7 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
     let ipc = if args.no_ipc {
         None
     } else {
-        Some(open_ipc(&loaded.iceoryx2, source.is_live())?)
+        Some(open_ipc(&loaded.iceoryx2, source.is_live(), &stop)?)
     };
     let cfg = &loaded.config;
     let recorder = if cfg.record.enabled {
@@ -246,10 +246,11 @@ pub fn run(args: &AcquireArgs) -> Result<()> {
 }
 
 /// Opens the daemon's publishers (discarding for a full subscriber from a live bus, waiting for
-/// it from a replay or the simulator: `live`); a service that already has its publisher means
-/// another daemon is running (iceoryx2 calls it `ExceedsMaxSupportedPublishers`).
-pub fn open_ipc(ice: &Iceoryx2Config, live: bool) -> Result<IpcPublisher> {
-    IpcPublisher::open(ice, WhenFull::for_source(live)).map_err(|e| {
+/// it from a replay or the simulator, until `stop`: `live`); a service that already has its
+/// publisher means another daemon is running (iceoryx2 calls it
+/// `ExceedsMaxSupportedPublishers`).
+pub fn open_ipc(ice: &Iceoryx2Config, live: bool, stop: &Arc<AtomicBool>) -> Result<IpcPublisher> {
+    let publisher = IpcPublisher::open(ice, WhenFull::for_source(live)).map_err(|e| {
         if e.reason.contains("ExceedsMaxSupportedPublishers") {
             Failure::error(
                 Code::Unavailable,
@@ -262,5 +263,6 @@ pub fn open_ipc(ice: &Iceoryx2Config, live: bool) -> Result<IpcPublisher> {
         } else {
             e.into()
         }
-    })
+    })?;
+    Ok(publisher.stop_waiting_on(Arc::clone(stop)))
 }

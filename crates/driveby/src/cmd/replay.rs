@@ -139,13 +139,13 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     }
     let loaded = load(args.config.as_deref(), None)?;
     let ReplayTarget::Ipc = args.to;
-    // A recording replayed waits for a slow processor rather than lose samples.
-    let ipc = open_ipc(&loaded.iceoryx2, false).context("opening the iceoryx2 services")?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, stop.clone())
             .with_context(|| format!("cannot install the handler for signal {signal}"))?;
     }
+    // A recording replayed waits for a slow processor rather than lose samples.
+    let ipc = open_ipc(&loaded.iceoryx2, false, &stop).context("opening the iceoryx2 services")?;
     let cfg = &loaded.config;
     let core_cfg = CoreConfig {
         silent_after_ns: (cfg.health.node_silent_after_s * 1e9) as u64,
