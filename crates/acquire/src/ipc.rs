@@ -8,13 +8,14 @@
 //! block the daemon. From a replay or the simulator, which have no deadline, it waits for the
 //! subscriber to make room, so nothing is lost however slow the machine; a subscriber that takes
 //! nothing for [`WhenFull::Wait`]'s time is given up on, and from then on the publisher discards
-//! (counted) instead of waiting each time. Subscribers should size their buffer with
+//! for it (counted) instead of waiting each time, while it still waits for the others. Subscribers should size their buffer with
 //! [`ServiceConfig::subscriber_max_buffer_size`]. iceoryx2 ports are not `Send`: create the
 //! publisher in the thread that uses it.
 
+use std::collections::HashSet;
 use std::fmt::Debug;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
 use driveby_wire::config::{Iceoryx2Config, ServiceConfig};
@@ -65,8 +66,9 @@ impl WhenFull {
 #[derive(Default)]
 struct Shared {
     overruns: AtomicU64,
-    /// A waiting publisher gave up on a subscriber: the others discard at once too.
-    gave_up: AtomicBool,
+    /// The subscribers (receiver port ids) a waiting publisher gave up on: every publisher
+    /// discards for them at once. A subscriber attached later is waited for again.
+    gave_up: Mutex<HashSet<u128>>,
     /// The daemon's stop request, which ends any wait at once.
     stop: OnceLock<Arc<AtomicBool>>,
 }
@@ -74,6 +76,16 @@ struct Shared {
 impl Shared {
     fn stopping(&self) -> bool {
         self.stop.get().is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    fn given_up(&self, receiver: u128) -> bool {
+        self.gave_up.lock().map_or(true, |g| g.contains(&receiver))
+    }
+
+    fn give_up(&self, receiver: u128) {
+        if let Ok(mut g) = self.gave_up.lock() {
+            g.insert(receiver);
+        }
     }
 }
 
@@ -102,13 +114,13 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Stream<T> {
                 // iceoryx2 calls this again after each wait of its own (spinning, then
                 // yielding, then sleeping) for as long as it answers Retry.
                 if let WhenFull::Wait(limit) = when_full
-                    && !shared.gave_up.load(Ordering::Relaxed)
                     && !shared.stopping()
+                    && !shared.given_up(info.receiver_port_id)
                 {
                     if info.elapsed_time < limit {
                         return BackpressureAction::Retry;
                     }
-                    shared.gave_up.store(true, Ordering::Relaxed);
+                    shared.give_up(info.receiver_port_id);
                     tracing::warn!(service = %name, waited_s = info.elapsed_time.as_secs_f64(),
                         "a subscriber took nothing for this long: its samples are discarded (counted as IPC overruns) from now on");
                 }

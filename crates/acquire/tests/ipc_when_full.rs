@@ -76,6 +76,11 @@ fn publish_to_slow_subscriber(
     publish_with_stop(tag, when_full, pause, None)
 }
 
+/// Batch `seq` of node 1.
+fn batch(seq: u64) -> AccelBatch {
+    AccelBatch::new(Some(Axle::Front), 1, seq, seq * 1_000_000, 1000.0)
+}
+
 /// [`publish_to_slow_subscriber`], its waits ended by `stop` when given.
 fn publish_with_stop(
     tag: &str,
@@ -92,7 +97,6 @@ fn publish_with_stop(
     if let Some(stop) = stop {
         ipc = ipc.stop_waiting_on(stop);
     }
-    let batch = |seq: u64| AccelBatch::new(Some(Axle::Front), 1, seq, seq * 1_000_000, 1000.0);
     ipc.accel(&batch(0)).expect("publish");
     ready_rx.recv().expect("the first batch taken");
     for seq in 1..BATCHES {
@@ -167,4 +171,46 @@ fn a_stop_request_ends_a_wait_for_a_stuck_subscriber_at_once() {
     let buffered = 1 + BUFFER as u64;
     assert_eq!(got, (0..buffered).collect::<Vec<_>>());
     assert_eq!(overruns, BATCHES - buffered);
+}
+
+#[test]
+fn a_stuck_subscriber_is_given_up_on_while_a_slow_one_is_still_waited_for() {
+    let cfg = common::unique_ipc_config("when-full-two");
+    let (stuck_ready, stuck_ready_rx) = mpsc::channel();
+    let (slow_ready, slow_ready_rx) = mpsc::channel();
+    let (stuck_done, stuck_done_rx) = mpsc::channel();
+    let (slow_done, slow_done_rx) = mpsc::channel();
+    let stuck = slow_subscriber(&cfg, None, stuck_ready, stuck_done_rx);
+    let slow = slow_subscriber(
+        &cfg,
+        Some(Duration::from_micros(300)),
+        slow_ready,
+        slow_done_rx,
+    );
+    for r in [&stuck_ready_rx, &slow_ready_rx] {
+        r.recv().expect("subscriber ready");
+    }
+    let ipc =
+        IpcPublisher::open(&cfg, WhenFull::Wait(Duration::from_millis(200))).expect("publishers");
+    ipc.accel(&batch(0)).expect("publish");
+    for r in [&stuck_ready_rx, &slow_ready_rx] {
+        r.recv().expect("the first batch taken");
+    }
+    for seq in 1..BATCHES {
+        ipc.accel(&batch(seq)).expect("publish");
+    }
+    for d in [stuck_done, slow_done] {
+        d.send(()).expect("done");
+    }
+    let buffered = 1 + BUFFER as u64;
+    assert_eq!(
+        stuck.join().expect("stuck subscriber"),
+        (0..buffered).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        slow.join().expect("slow subscriber"),
+        (0..BATCHES).collect::<Vec<_>>(),
+        "the slow subscriber, still waited for, got every batch in order"
+    );
+    assert_eq!(ipc.overruns(), BATCHES - buffered, "the stuck one's, only");
 }
