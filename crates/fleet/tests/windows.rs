@@ -467,3 +467,77 @@ fn excerpt_messages(dir: &Path) -> Vec<(String, u64, Vec<u8>)> {
     );
     got
 }
+
+/// Health summaries made while the hub cannot take them wait in the uplink's spool and reach
+/// `trailer_health` once it can, each once and with its own time; the spool is then empty.
+#[tokio::test]
+async fn health_summaries_the_hub_missed_are_kept_and_arrive_once_it_is_back() {
+    log_to_test_output();
+    let cluster = NatsCluster::start("health-spool", &[User::trailer("ta"), User::ingest()]);
+    let pg = Postgres::start("health-spool");
+    let dir = TempDir::new("health-spool");
+    std::fs::create_dir_all(dir.path().join("recordings")).expect("recordings dir");
+    fill_store(&dir.path().join("results.sqlite"), 0, 0, 1);
+    let cfg = uplink_config(&cluster, dir.path(), "ta", &User::trailer("ta"));
+    let spooled = |cfg: &UplinkConfig| -> Vec<i64> {
+        driveby_fleet::uplink::state::State::open_read_only(&cfg.state)
+            .expect("state")
+            .expect("the uplink's state file")
+            .spooled_health(100)
+            .expect("spool")
+            .into_iter()
+            .map(|(t, _)| t)
+            .collect()
+    };
+
+    // No stream yet: three summaries are refused and kept.
+    let mut up = Uplink::connect(cfg.clone()).await.expect("connect");
+    for _ in 0..3 {
+        assert!(up.send_health().await.is_err(), "no stream to take it");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    let missed = spooled(&cfg);
+    assert_eq!(missed.len(), 3, "{missed:?}");
+
+    // The hub comes up; the next summary goes first, then the three.
+    let fleet = FleetConfig::new(cluster.urls(), User::ingest().credentials(), &pg.conn_str())
+        .expect("fleet config");
+    let (stop, rx) = driveby_fleet::watch::channel(false);
+    let worker = tokio::spawn({
+        let stats = std::sync::Arc::new(IngestStats::default());
+        async move { run_worker(&fleet, "w0", stats, rx).await }
+    });
+    let end = Instant::now() + LIMIT;
+    let h = loop {
+        match up.send_health().await {
+            Ok(h) => break h,
+            Err(e) => assert!(Instant::now() < end, "no summary acknowledged: {e}"),
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(spooled(&cfg).is_empty(), "all sent: {:?}", spooled(&cfg));
+
+    let (client, conn) = tokio_postgres::connect(&pg.conn_str(), tokio_postgres::NoTls)
+        .await
+        .expect("pg");
+    tokio::spawn(conn);
+    let mut want = missed.clone();
+    want.push(h.at_unix_ms);
+    let stored: Vec<i64> = wait_for("the missed summaries in trailer_health", LIMIT, || async {
+        let rows = client
+            .query(
+                "SELECT round(extract(epoch FROM at) * 1000)::int8 FROM trailer_health
+                 WHERE fleet = $1 AND trailer = $2 ORDER BY at",
+                &[&FLEET, &"ta"],
+            )
+            .await
+            .ok()?;
+        let got: Vec<i64> = rows.iter().map(|r| r.get(0)).collect();
+        want.iter().all(|t| got.contains(t)).then_some(got)
+    })
+    .await;
+    let distinct: std::collections::BTreeSet<_> = stored.iter().collect();
+    assert_eq!(distinct.len(), stored.len(), "each once: {stored:?}");
+    let _ = stop.send(true);
+    let _ = worker.await;
+}

@@ -9,7 +9,9 @@
 //! recording is still there) into a spool in the state file, and sent to the trailer's own
 //! object-store bucket after its report has been acknowledged: reports first. The spool is
 //! bounded in bytes; when it is full the oldest windows are dropped, never a report, and the
-//! health summary (sent every health interval) counts them.
+//! health summary (sent every health interval) counts them. Health summaries the hub does not
+//! take wait in a spool of their own (the newest [`HEALTH_SPOOL_KEEP`]) and follow the next
+//! one it does.
 
 pub mod health;
 pub mod source;
@@ -38,6 +40,13 @@ use window::{Cut, Recordings};
 /// Spooled windows sent per round at most (reports go first: a round's reports are sent
 /// before its windows, and the next round's reports do not wait behind a long spool).
 const WINDOWS_PER_ROUND: usize = 4;
+
+/// Health summaries the hub did not take that are kept for it: a day's at the default interval
+/// of a minute. Older ones are dropped first.
+pub const HEALTH_SPOOL_KEEP: usize = 1_440;
+
+/// Spooled health summaries sent after each new one, so a day's backlog drains in 12 rounds.
+pub const HEALTH_PER_ROUND: usize = 120;
 
 /// What one round did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -523,14 +532,67 @@ impl Uplink {
         ))
     }
 
-    /// Publishes a health summary and waits for the hub's acknowledgement.
+    /// Makes a health summary, keeps it in the state file's spool, and sends what the spool
+    /// holds: the new summary first (the back office's view of the trailer now), then those the
+    /// hub did not take before, oldest first, [`HEALTH_PER_ROUND`] at most. A summary leaves the
+    /// spool when the hub acknowledges it; the spool keeps the newest [`HEALTH_SPOOL_KEEP`].
+    /// Fails when the new summary was not acknowledged (it waits in the spool).
     pub async fn send_health(&mut self) -> Result<HealthEnvelope> {
         let h = self.health()?;
         let subject = health_subject(&self.cfg.fleet, &self.cfg.trailer);
         let payload = serde_json::to_vec(&h).map_err(|e| FleetError::nats(&subject, e))?;
-        let id = format!("{}/{}/health/{}", h.fleet, h.trailer, h.at_unix_ms);
-        publish_acked(&self.js, &subject, payload, id).await?;
+        let at = h.at_unix_ms;
+        let dropped = self.state.spool_health(at, &payload, HEALTH_SPOOL_KEEP)?;
+        if dropped > 0 {
+            tracing::warn!(
+                dropped,
+                keep = HEALTH_SPOOL_KEEP,
+                "health spool full: the oldest summaries the hub never took are dropped"
+            );
+        }
+        self.send_spooled_health(at, payload).await?;
+        // The older ones all in flight together, as a round's reports are.
+        let older = self.state.spooled_health(HEALTH_PER_ROUND)?;
+        let in_flight: Vec<_> = older
+            .into_iter()
+            .filter(|(t, _)| *t != at)
+            .map(|(t, payload)| {
+                let (js, subject, id) = (self.js.clone(), subject.clone(), self.health_id(t));
+                (
+                    t,
+                    tokio::spawn(async move { publish_acked(&js, &subject, payload, id).await }),
+                )
+            })
+            .collect();
+        let mut failed = 0;
+        for (t, task) in in_flight {
+            match task.await {
+                Ok(Ok(_)) => self.state.health_sent(t)?,
+                Ok(Err(e)) => {
+                    if failed == 0 {
+                        tracing::warn!(error = %e, "spooled health summary not sent; kept");
+                    }
+                    failed += 1;
+                }
+                Err(e) => return Err(FleetError::nats("health publish task", e)),
+            }
+        }
         Ok(h)
+    }
+
+    /// A health summary's message id: its trailer and time, so a resend is known.
+    fn health_id(&self, at_unix_ms: i64) -> String {
+        format!(
+            "{}/{}/health/{at_unix_ms}",
+            self.cfg.fleet, self.cfg.trailer
+        )
+    }
+
+    /// Publishes one spooled health summary and takes it out of the spool once acknowledged.
+    async fn send_spooled_health(&mut self, at_unix_ms: i64, payload: Vec<u8>) -> Result<()> {
+        let subject = health_subject(&self.cfg.fleet, &self.cfg.trailer);
+        publish_acked(&self.js, &subject, payload, self.health_id(at_unix_ms)).await?;
+        self.state.health_sent(at_unix_ms)
     }
 
     /// Rounds until `stop` turns true: at once again after a full round, after the poll
@@ -542,8 +604,7 @@ impl Uplink {
                 .last_health
                 .is_none_or(|t| t.elapsed() >= self.cfg.health_interval)
             {
-                // Not store and forward: a summary the hub does not take is replaced by the
-                // next one.
+                // A summary the hub does not take waits in the spool for the next try.
                 self.last_health = Some(Instant::now());
                 if let Err(e) = self.send_health().await {
                     tracing::warn!(error = %e, "health summary not sent");

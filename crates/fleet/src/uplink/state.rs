@@ -3,7 +3,8 @@
 //! sent and why, and a cursor below which every row is settled (so a round reads only what is
 //! new). Raw windows have their own cursor (the rows whose window has been cut), a spool of
 //! cut windows waiting for the hub (bounded in bytes: the oldest go first when it is full),
-//! and each crossing's window outcome (sent, dropped, unavailable, unsendable).
+//! and each crossing's window outcome (sent, dropped, unavailable, unsendable). Health
+//! summaries the hub has not taken wait in a spool of their own (bounded in count).
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -51,6 +52,10 @@ CREATE TABLE IF NOT EXISTS windows (
     bytes INTEGER NOT NULL,
     at_unix_ms INTEGER NOT NULL,
     PRIMARY KEY (bridge_id, t_enter_ns)
+);
+CREATE TABLE IF NOT EXISTS health_spool (
+    at_unix_ms INTEGER PRIMARY KEY,
+    payload BLOB NOT NULL
 );";
 
 /// A raw window waiting in the spool.
@@ -412,6 +417,52 @@ impl State {
             .map_err(FleetError::sqlite(&self.path))
     }
 
+    /// Keeps a health summary (JSON, by its time) until the hub has it; beyond `keep` the oldest
+    /// are dropped. Returns how many were dropped.
+    pub fn spool_health(&mut self, at_unix_ms: i64, payload: &[u8], keep: usize) -> Result<u64> {
+        let path = self.path.clone();
+        let e = || FleetError::sqlite(&path);
+        let tx = self.conn.transaction().map_err(e())?;
+        tx.execute(
+            "INSERT OR IGNORE INTO health_spool (at_unix_ms, payload) VALUES (?1, ?2)",
+            params![at_unix_ms, payload],
+        )
+        .map_err(e())?;
+        let dropped = tx
+            .execute(
+                "DELETE FROM health_spool WHERE at_unix_ms NOT IN
+                     (SELECT at_unix_ms FROM health_spool ORDER BY at_unix_ms DESC LIMIT ?1)",
+                [keep as i64],
+            )
+            .map_err(e())?;
+        tx.commit().map_err(e())?;
+        Ok(dropped as u64)
+    }
+
+    /// The spooled health summaries, oldest first, at most `limit`.
+    pub fn spooled_health(&self, limit: usize) -> Result<Vec<(i64, Vec<u8>)>> {
+        let e = || FleetError::sqlite(&self.path);
+        let mut q = self
+            .conn
+            .prepare("SELECT at_unix_ms, payload FROM health_spool ORDER BY at_unix_ms LIMIT ?1")
+            .map_err(e())?;
+        let rows = q
+            .query_map([limit as i64], |r| Ok((r.get(0)?, r.get(1)?)))
+            .map_err(e())?;
+        rows.collect::<rusqlite::Result<_>>().map_err(e())
+    }
+
+    /// A spooled health summary the hub acknowledged.
+    pub fn health_sent(&mut self, at_unix_ms: i64) -> Result<()> {
+        self.conn
+            .execute(
+                "DELETE FROM health_spool WHERE at_unix_ms = ?1",
+                [at_unix_ms],
+            )
+            .map(|_| ())
+            .map_err(FleetError::sqlite(&self.path))
+    }
+
     /// Crossings acknowledged so far.
     pub fn sent_count(&self) -> Result<u64> {
         self.conn
@@ -454,4 +505,58 @@ pub fn backlog(store: &Path, state: &Path) -> Result<Backlog> {
             state_exists: false,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(tag: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!(
+            "driveby-uplink-state-{tag}-{}.sqlite",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_file(&p);
+        p
+    }
+
+    /// The health spool keeps the newest `keep`, hands them out oldest first, and lets one go
+    /// when it is acknowledged; a summary spooled twice (a retry of the same time) is kept once.
+    #[test]
+    fn the_health_spool_keeps_the_newest_and_forgets_what_was_acknowledged() {
+        let path = scratch("health");
+        let mut s = State::open(&path).expect("state");
+        let mut dropped = 0;
+        for at in [10, 20, 30, 40, 50] {
+            dropped += s
+                .spool_health(at, format!("{{\"at\":{at}}}").as_bytes(), 3)
+                .expect("spool");
+        }
+        assert_eq!(dropped, 2);
+        assert_eq!(s.spool_health(50, b"again", 3).expect("spool"), 0);
+        let held = s.spooled_health(10).expect("spooled");
+        let ats: Vec<i64> = held.iter().map(|(t, _)| *t).collect();
+        assert_eq!(ats, [30, 40, 50]);
+        assert_eq!(
+            held[2].1, b"{\"at\":50}",
+            "the first payload of a time is kept"
+        );
+        assert_eq!(s.spooled_health(2).expect("spooled").len(), 2);
+        s.health_sent(40).expect("sent");
+        let ats: Vec<i64> = s
+            .spooled_health(10)
+            .expect("spooled")
+            .iter()
+            .map(|(t, _)| *t)
+            .collect();
+        assert_eq!(ats, [30, 50]);
+        drop(s);
+        // Kept across a restart of the uplink.
+        let s = State::open(&path).expect("reopened");
+        assert_eq!(s.spooled_health(10).expect("spooled").len(), 2);
+        drop(s);
+        for ext in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{ext}", path.display()));
+        }
+    }
 }
