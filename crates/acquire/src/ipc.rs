@@ -8,9 +8,9 @@
 //! block the daemon. From a replay or the simulator, which have no deadline, it waits for the
 //! subscriber to make room, so nothing is lost however slow the machine; a subscriber that takes
 //! nothing for [`WhenFull::Wait`]'s time is given up on, and from then on the publisher discards
-//! for it (counted) instead of waiting each time, while it still waits for the others. Subscribers should size their buffer with
-//! [`ServiceConfig::subscriber_max_buffer_size`]. iceoryx2 ports are not `Send`: create the
-//! publisher in the thread that uses it.
+//! for it (counted) instead of waiting each time, while it still waits for the others.
+//! Subscribers should size their buffer with [`ServiceConfig::subscriber_max_buffer_size`].
+//! iceoryx2 ports are not `Send`: create the publisher in the thread that uses it.
 
 use std::collections::HashSet;
 use std::fmt::Debug;

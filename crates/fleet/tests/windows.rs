@@ -108,6 +108,22 @@ fn record_split(first: &Path, second: Option<&Path>, split_ns: u64) {
     }
 }
 
+/// An ingest worker on `cluster` and `pg`, stopped by the returned sender.
+fn start_worker(
+    cluster: &NatsCluster,
+    pg: &Postgres,
+) -> (
+    driveby_fleet::watch::Sender<bool>,
+    tokio::task::JoinHandle<driveby_fleet::Result<()>>,
+) {
+    let fleet = FleetConfig::new(cluster.urls(), User::ingest().credentials(), &pg.conn_str())
+        .expect("fleet config");
+    let (stop, rx) = driveby_fleet::watch::channel(false);
+    let stats = std::sync::Arc::new(IngestStats::default());
+    let worker = tokio::spawn(async move { run_worker(&fleet, "w0", stats, rx).await });
+    (stop, worker)
+}
+
 /// Uplink rounds until `done` says so, failing the test with `what` after [`LIMIT`].
 async fn round_until(up: &mut Uplink, what: &str, mut done: impl FnMut(&Round) -> bool) {
     let end = Instant::now() + LIMIT;
@@ -285,14 +301,7 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
         ensure_stream(&js, 3).await.ok()
     })
     .await;
-    let fleet = FleetConfig::new(cluster.urls(), User::ingest().credentials(), &pg.conn_str())
-        .expect("fleet config");
-    let (stop, rx) = driveby_fleet::watch::channel(false);
-    let stats = std::sync::Arc::new(IngestStats::default());
-    let worker = {
-        let stats = stats.clone();
-        tokio::spawn(async move { run_worker(&fleet, "w0", stats, rx).await })
-    };
+    let (stop, worker) = start_worker(&cluster, &pg);
     let mut sent = 0;
     round_until(&mut up, "reports and the kept window sent", |r| {
         sent += r.windows_sent;
@@ -319,10 +328,9 @@ async fn a_full_spool_drops_windows_never_reports_and_the_health_summary_in_post
     assert_eq!(h.uplink.windows.dropped, 2);
     assert_eq!(h.uplink.windows.sent, 1);
 
-    let (client, conn) = tokio_postgres::connect(&pg.conn_str(), tokio_postgres::NoTls)
+    let client = driveby_fleet::pg::connect(&pg.conn_str())
         .await
-        .expect("pg");
-    tokio::spawn(conn);
+        .expect("postgres");
     let payload: serde_json::Value = wait_for("trailer_health row", LIMIT, || async {
         let row = client
             .query_opt(
@@ -500,13 +508,7 @@ async fn health_summaries_the_hub_missed_are_kept_and_arrive_once_it_is_back() {
     assert_eq!(missed.len(), 3, "{missed:?}");
 
     // The hub comes up; the next summary goes first, then the three.
-    let fleet = FleetConfig::new(cluster.urls(), User::ingest().credentials(), &pg.conn_str())
-        .expect("fleet config");
-    let (stop, rx) = driveby_fleet::watch::channel(false);
-    let worker = tokio::spawn({
-        let stats = std::sync::Arc::new(IngestStats::default());
-        async move { run_worker(&fleet, "w0", stats, rx).await }
-    });
+    let (stop, worker) = start_worker(&cluster, &pg);
     let end = Instant::now() + LIMIT;
     let h = loop {
         match up.send_health().await {
@@ -517,10 +519,9 @@ async fn health_summaries_the_hub_missed_are_kept_and_arrive_once_it_is_back() {
     };
     assert!(spooled(&cfg).is_empty(), "all sent: {:?}", spooled(&cfg));
 
-    let (client, conn) = tokio_postgres::connect(&pg.conn_str(), tokio_postgres::NoTls)
+    let client = driveby_fleet::pg::connect(&pg.conn_str())
         .await
-        .expect("pg");
-    tokio::spawn(conn);
+        .expect("postgres");
     let mut want = missed.clone();
     want.push(h.at_unix_ms);
     let stored: Vec<i64> = wait_for("the missed summaries in trailer_health", LIMIT, || async {

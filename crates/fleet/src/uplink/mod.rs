@@ -350,7 +350,6 @@ impl Uplink {
                 Err(_) => plan.push(WindowStep::Unfit),
             }
         }
-        let dir = rec.dir().to_path_buf();
         let cut = tokio::task::spawn_blocking(move || {
             let mut rec = rec;
             let mut cuts = Vec::with_capacity(jobs.len());
@@ -372,7 +371,7 @@ impl Uplink {
             }
             Err(e) => {
                 // What it knew of the files is lost with it; it is read again next round.
-                self.recordings = Some(Recordings::new(&dir));
+                self.recordings = self.cfg.recordings.as_deref().map(Recordings::new);
                 return Err(FleetError::nats("cutting raw windows", e));
             }
         };
@@ -555,7 +554,6 @@ impl Uplink {
         let older = self.state.spooled_health(HEALTH_PER_ROUND)?;
         let in_flight: Vec<_> = older
             .into_iter()
-            .filter(|(t, _)| *t != at)
             .map(|(t, payload)| {
                 let (js, subject, id) = (self.js.clone(), subject.clone(), self.health_id(t));
                 (

@@ -80,11 +80,6 @@ impl Recordings {
         }
     }
 
-    /// The recordings folder.
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     /// The newest two `/acquire/health` messages read so far (log time, JSON), older first.
     pub fn health(&self) -> &[(u64, serde_json::Value)] {
         &self.health
